@@ -1,0 +1,372 @@
+"""The MuJoCo plant: the MJCF model with parameters applied and its hydrodynamics.
+
+Three hydrodynamics modes (see models/README.md and the README):
+
+``paper``
+    MuJoCo's fluid model is off (density and viscosity 0 in ``<option>``); a
+    passive-force callback applies exactly the analytic model's hydrodynamics (added
+    mass in the joint-space inertia and its velocity terms, skin friction, drag, lift
+    and buoyancy), computed by :mod:`hydroarm.hydro` on MuJoCo's own kinematics.
+``mujoco``
+    MuJoCo's ellipsoid fluid model (drag, lift, viscous resistance and the
+    velocity-product part of added mass) with ``<option wind>`` as the current; the
+    callback adds what it lacks: the acceleration part of added mass in the
+    joint-space inertia (with MuJoCo's own ellipsoid added-mass coefficients, so
+    that the added mass is energy-consistent) and buoyancy at the centre of buoyancy.
+``none``
+    The rigid arm, no fluid.
+
+The hydrodynamic parameters live in the compiled model, in the custom numeric
+``hydroarm_hydro`` (layout: :data:`NUMERIC_LAYOUT`), and the current in
+``model.opt.wind``, so several models in one process can differ. The callback is
+process-global (``mujoco.set_mjcb_passive``) and ignores models without that
+numeric. Added mass enters the inertia: the callback adds ΣJᵀAJ to ``data.M`` and
+refactorises it with ``mj_factorM``; MuJoCo calls the passive callback after it has
+built and factorised M and before it solves for the acceleration (a test guards
+that order).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import os
+import weakref
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from hydroarm import hydro
+from hydroarm.hydro import cross
+from hydroarm.params import GRAVITY, ArmParams, Water
+
+Mode = Literal["paper", "mujoco", "none"]
+MODES: tuple[str, ...] = ("paper", "mujoco", "none")
+_MODE_CODE = {"none": 0.0, "paper": 1.0, "mujoco": 2.0}
+
+NUMERIC_NAME = "hydroarm_hydro"
+#: Layout of the ``hydroarm_hydro`` numeric: a header, then one record per link.
+NUMERIC_LAYOUT = {
+    "header": ("version", "mode (0 none, 1 paper, 2 mujoco)", "density [kg/m^3]", "nlinks"),
+    "link": ("body id", "cob site id", "geom id",
+             "added mass x y z [kg], rx ry rz [kg m^2] (paper: site frame; mujoco: geom frame)",
+             "D_S x y z [N s/m]", "D_D x y z [kg/m]", "D_L x y z [kg/m]", "volume [m^3]"),
+}
+NUMERIC_VERSION = 1.0
+HEADER = 4
+LINK_STRIDE = 3 + 6 + 3 + 3 + 3 + 1
+
+LINK_NAMES = ("link1", "link2", "link3")
+JOINT_NAMES = ("joint1", "joint2", "joint3")
+
+
+class PlantError(ValueError):
+    """A plant cannot be built as asked (unknown mode, bad option)."""
+
+
+def models_dir() -> Path:
+    """The folder holding arm.xml and scene.xml (``HYDROARM_MODELS`` overrides)."""
+    env = os.environ.get("HYDROARM_MODELS")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve()
+    for candidate in (here.parents[2] / "models", here.parent / "models"):
+        if (candidate / "scene.xml").exists():
+            return candidate
+    raise FileNotFoundError("cannot find hydroarm's models/ folder; set HYDROARM_MODELS")
+
+
+def ellipsoid_fluidcoef(link_coefficients_drag_normal: float) -> list[float]:
+    """``fluidcoef`` of the ellipsoid model for a link: (blunt, slender, angular, Kutta, Magnus).
+
+    The blunt-drag coefficient is chosen so that cross-flow drag equals the strip
+    value ½ρC_D·2rL·U²: MuJoCo applies ρ·C_blunt·A_proj·U² with A_proj = π·r·L/2 for
+    the equivalent ellipsoid seen broadside, so C_blunt = 2·C_D/π (0.764 for C_D =
+    1.2). The other four keep MuJoCo's defaults (0.25, 1.5, 1.0, 1.0).
+    """
+    return [2.0 * link_coefficients_drag_normal / math.pi, 0.25, 1.5, 1.0, 1.0]
+
+
+def build_spec(arm: ArmParams, water: Water, *, mode: Mode, timestep: float = 0.001,
+               integrator: str = "RK4", gravity: float = GRAVITY) -> mujoco.MjSpec:
+    """The scene as an ``MjSpec`` with ``arm``, ``water`` and ``mode`` applied.
+
+    Args:
+        arm: arm parameters; geometry, masses, inertias and centres are written into
+            the bodies, geoms and sites of models/arm.xml.
+        water: density, viscosity and current.
+        mode: hydrodynamics mode, one of :data:`MODES`.
+        timestep: plant timestep [s], > 0.
+        integrator: MuJoCo integrator name ("RK4", "Euler", "implicit", "implicitfast").
+        gravity: gravitational acceleration [m/s²] along −z.
+    """
+    if mode not in MODES:
+        raise PlantError(f"unknown hydrodynamics mode {mode!r}; choose one of {MODES}")
+    if not (timestep > 0.0 and math.isfinite(timestep)):
+        raise PlantError(f"timestep must be > 0 s, got {timestep!r}")
+    integrators = {"RK4": mujoco.mjtIntegrator.mjINT_RK4,
+                   "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+                   "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+                   "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+    if integrator not in integrators:
+        raise PlantError(f"unknown integrator {integrator!r}; choose one of {list(integrators)}")
+
+    spec = mujoco.MjSpec.from_file(str(models_dir() / "scene.xml"))
+    spec.option.timestep = timestep
+    spec.option.integrator = integrators[integrator]
+    spec.option.gravity = [0.0, 0.0, -gravity]
+    spec.option.wind = list(water.current)
+    if mode == "mujoco":
+        spec.option.density = water.density
+        spec.option.viscosity = water.viscosity
+    else:
+        spec.option.density = 0.0
+        spec.option.viscosity = 0.0
+
+    spec.body("link1").pos = [0.0, 0.0, arm.d1]
+    spec.body("link2").pos = [arm.links[0].length, 0.0, 0.0]
+    spec.body("link3").pos = [arm.links[1].length, 0.0, 0.0]
+    spec.site("tool").pos = [arm.links[2].length, 0.0, 0.0]
+    for name, lk in zip(LINK_NAMES, arm.links, strict=True):
+        body = spec.body(name)
+        body.mass = lk.mass
+        body.ipos = list(lk.com)
+        body.iquat = [1.0, 0.0, 0.0, 0.0]
+        body.inertia = list(lk.inertia)
+        body.explicitinertial = True
+        geom = spec.geom(f"{name}_geom")
+        geom.size = [lk.radius, 0.5 * lk.length, 0.0]
+        geom.pos = [0.5 * lk.length, 0.0, 0.0]
+        geom.fluid_ellipsoid = 1.0 if mode == "mujoco" else 0.0
+        geom.fluid_coefs = ellipsoid_fluidcoef(lk.coefficients.drag_normal)
+        spec.site(f"{name}_cob").pos = list(lk.cob)
+
+    if arm.payload is not None:
+        pay = spec.body("link3").add_body(name="payload", pos=[arm.links[2].length, 0, 0])
+        inertia = arm.payload.inertia
+        pay.mass = arm.payload.mass
+        pay.inertia = [inertia, inertia, inertia]
+        pay.explicitinertial = True
+        pay.add_geom(name="payload_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                     size=[arm.payload.radius, 0, 0], contype=0, conaffinity=0,
+                     rgba=[0.3, 0.3, 0.35, 1.0], group=2)
+
+    spec.add_numeric(name=NUMERIC_NAME, data=[0.0] * (HEADER + 3 * LINK_STRIDE))
+    return spec
+
+
+def _link_hydro_for_mode(arm: ArmParams, water: Water, mode: Mode) -> list[hydro.LinkHydro]:
+    if mode == "none":
+        water = Water.air()
+    return [hydro.LinkHydro.of(lk, water) for lk in arm.links]
+
+
+def build_model(arm: ArmParams | None = None, water: Water | None = None, *,
+                mode: Mode = "mujoco", timestep: float = 0.001, integrator: str = "RK4",
+                gravity: float = GRAVITY) -> mujoco.MjModel:
+    """Compile the plant for ``arm`` in ``water`` and install the passive callback.
+
+    Args:
+        arm: arm parameters; default ``ArmParams.paper()``.
+        water: the fluid; default ``Water()`` (sea water, no current).
+        mode: hydrodynamics mode, one of :data:`MODES`.
+        timestep: plant timestep [s].
+        integrator: MuJoCo integrator; RK4 by default, so that the plant and the
+            analytic model's RK4 integrate the same equations the same way.
+        gravity: gravitational acceleration [m/s²].
+
+    Returns:
+        The compiled model, hydrodynamic parameters stored in its ``hydroarm_hydro``
+        numeric.
+    """
+    arm = ArmParams.paper() if arm is None else arm
+    water = Water() if water is None else water
+    spec = build_spec(arm, water, mode=mode, timestep=timestep, integrator=integrator,
+                      gravity=gravity)
+    with callback_suspended():
+        model = spec.compile()
+    write_hydro_numeric(model, _link_hydro_for_mode(arm, water, mode), mode=mode,
+                        density=0.0 if mode == "none" else water.density)
+    install_callback()
+    return model
+
+
+def write_hydro_numeric(model: mujoco.MjModel, links: list[hydro.LinkHydro], *,
+                        mode: Mode, density: float) -> None:
+    """Store the hydrodynamic parameters in ``model``'s ``hydroarm_hydro`` numeric.
+
+    In ``mujoco`` mode the added mass written is MuJoCo's ellipsoid one
+    (``geom_fluid[6:12]`` times the density, geom frame), not the paper's.
+    """
+    nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, NUMERIC_NAME)
+    adr = model.numeric_adr[nid]
+    data = np.zeros(HEADER + 3 * LINK_STRIDE)
+    data[:HEADER] = (NUMERIC_VERSION, _MODE_CODE[mode], density, 3)
+    for i, (name, h) in enumerate(zip(LINK_NAMES, links, strict=True)):
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{name}_cob")
+        geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{name}_geom")
+        if mode == "mujoco":
+            added = model.geom_fluid[geom, 6:12] * model.opt.density
+        else:
+            added = h.added_mass
+        rec = np.concatenate([[body, site, geom], added, h.skin_friction, h.drag, h.lift,
+                              [h.volume]])
+        start = HEADER + i * LINK_STRIDE
+        data[start:start + LINK_STRIDE] = rec
+    model.numeric_data[adr:adr + data.size] = data
+    _LAYOUTS.pop(model, None)
+
+
+# --- the passive-force callback (Python reference implementation) ---------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class _Layout:
+    mode: float
+    links: tuple[tuple[int, int, int, hydro.LinkHydro], ...]
+    m_rows: np.ndarray
+    m_cols: np.ndarray
+
+
+_LAYOUTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _layout(model: mujoco.MjModel) -> _Layout | None:
+    cached = _LAYOUTS.get(model, False)
+    if cached is not False:
+        return cached
+    layout = None
+    nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, NUMERIC_NAME)
+    if nid >= 0:
+        adr, size = model.numeric_adr[nid], model.numeric_size[nid]
+        data = np.array(model.numeric_data[adr:adr + size])
+        mode = float(data[1])
+        if data[0] == NUMERIC_VERSION and mode != 0.0:
+            links = []
+            for i in range(int(data[3])):
+                rec = data[HEADER + i * LINK_STRIDE: HEADER + (i + 1) * LINK_STRIDE]
+                h = hydro.LinkHydro(added_mass=rec[3:9], skin_friction=rec[9:12],
+                                    drag=rec[12:15], lift=rec[15:18], volume=float(rec[18]),
+                                    cob=np.zeros(3), density=float(data[2]))
+                links.append((int(rec[0]), int(rec[1]), int(rec[2]), h))
+            rows = np.repeat(np.arange(model.nv), model.M_rownnz)
+            cols = np.array(model.M_colind)
+            layout = _Layout(mode=mode, links=tuple(links), m_rows=rows, m_cols=cols)
+    _LAYOUTS[model] = layout
+    return layout
+
+
+def passive_python(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """The plant's hydrodynamics as a MuJoCo passive callback (readable reference).
+
+    Adds the added-mass inertia ΣJᵀAJ to ``data.M`` (then ``mj_factorM``) and the
+    hydrodynamic joint forces to ``data.qfrc_passive``; see the module docstring for
+    what each mode includes. Does nothing for models without ``hydroarm_hydro``.
+    """
+    layout = _layout(model)
+    if layout is None:
+        return
+    paper = layout.mode == _MODE_CODE["paper"]
+    nv = model.nv
+    qvel = data.qvel
+    jacp, jacr = np.zeros((3, nv)), np.zeros((3, nv))
+    jdp, jdr = np.zeros((3, nv)), np.zeros((3, nv))
+    m_add = np.zeros((nv, nv))
+    qfrc = np.zeros(nv)
+    gravity = model.opt.gravity
+    wind = model.opt.wind
+    for body, site, geom, h in layout.links:
+        if paper:
+            pos, rot = data.site_xpos[site], data.site_xmat[site].reshape(3, 3)
+        else:
+            pos, rot = data.geom_xpos[geom], data.geom_xmat[geom].reshape(3, 3)
+        mujoco.mj_jac(model, data, jacp, jacr, pos, body)
+        mujoco.mj_jacDot(model, data, jdp, jdr, pos, body)
+        jl, jr = rot.T @ jacp, rot.T @ jacr
+        v, w = jl @ qvel, jr @ qvel
+        u = v - rot.T @ wind
+        acc_bias = rot.T @ (jdp @ qvel)  # point acceleration at q̈ = 0, local frame
+        alpha_bias = rot.T @ (jdr @ qvel)
+        a = h.added_mass
+        m_add += jl.T @ (a[:3, None] * jl) + jr.T @ (a[3:, None] * jr)
+        force, torque = hydro.added_mass_inertial(a, acc_bias - cross(w, u), alpha_bias)
+        if paper:
+            f_co, n_co = hydro.added_mass_coriolis(a, u, w)
+            force = force + f_co + hydro.damping_force(h, u)
+            torque = torque + n_co
+        qfrc += jl.T @ force + jr.T @ torque
+        # buoyancy at the centre of buoyancy, world frame
+        mujoco.mj_jac(model, data, jacp, None, data.site_xpos[site], body)
+        qfrc += jacp.T @ hydro.buoyancy_force(h, gravity)
+    data.M[:] += m_add[layout.m_rows, layout.m_cols]
+    mujoco.mj_factorM(model, data)
+    data.qfrc_passive[:] += qfrc
+
+
+_installed: dict[str, object] = {"callback": None}
+
+
+def install_callback(callback: object | None = None) -> None:
+    """Install the hydrodynamics passive callback process-wide (idempotent).
+
+    Args:
+        callback: what to install; default the Python reference
+            :func:`passive_python`.
+    """
+    callback = passive_python if callback is None else callback
+    if _installed["callback"] is not callback or mujoco.get_mjcb_passive() is None:
+        mujoco.set_mjcb_passive(callback)
+        _installed["callback"] = callback
+
+
+def installed_callback() -> object | None:
+    """The callback hydroarm installed, or None."""
+    return _installed["callback"]
+
+
+@contextlib.contextmanager
+def callback_suspended() -> Iterator[None]:
+    """Remove the passive callback for the block (MuJoCo cannot compile with a Python one)."""
+    previous = mujoco.get_mjcb_passive()
+    mujoco.set_mjcb_passive(None)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_passive(previous)
+
+
+# --- named readouts -------------------------------------------------------------------
+
+
+def joint_indices(model: mujoco.MjModel) -> np.ndarray:
+    """qpos/qvel addresses of joint1..joint3, (3,)."""
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
+    return np.array([model.jnt_qposadr[i] for i in ids])
+
+
+def set_state(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray,
+              qd: np.ndarray) -> None:
+    """Set joint angles q (3,) [rad] and velocities qd (3,) [rad/s], then mj_forward."""
+    data.qpos[:] = q
+    data.qvel[:] = qd
+    mujoco.mj_forward(model, data)
+
+
+def joint_inertia(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """The joint-space inertia (nv, nv) MuJoCo used in the last forward pass.
+
+    In the ``paper`` and ``mujoco`` modes it includes the added mass.
+    """
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    return full
+
+
+def tool_position(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Tool-tip position (3,) [m] in the base (world) frame."""
+    return data.site("tool").xpos.copy()
