@@ -71,8 +71,9 @@ class AnalyticModel:
     finiteness at the entry.
     """
 
-    def __init__(self, arm: ArmParams, water: Water | None = None, *,
-                 gravity: float = GRAVITY) -> None:
+    def __init__(
+        self, arm: ArmParams, water: Water | None = None, *, gravity: float = GRAVITY
+    ) -> None:
         self.arm = arm
         self.water = Water() if water is None else water
         self.gravity = float(gravity)
@@ -92,8 +93,9 @@ class AnalyticModel:
 
     # --- the one Newton–Euler routine -------------------------------------------------
 
-    def _rnea(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-              terms: np.ndarray) -> np.ndarray:
+    def _rnea(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, terms: np.ndarray
+    ) -> np.ndarray:
         """Joint torques for a batch of (q̇, q̈) at one configuration q.
 
         Args:
@@ -110,7 +112,7 @@ class AnalyticModel:
             (B, 3) joint torques.
         """
         batch = qd.shape[0]
-        w_in, w_rest, w_damp, w_cur = (terms[:, i:i + 1] for i in range(4))
+        w_in, w_rest, w_damp, w_cur = (terms[:, i : i + 1] for i in range(4))
         rots = [T[:3, :3] for T in link_transforms(self.arm, q)]
         # With row vectors x (B, 3): ω × c = ω @ [c]×, c × f = −f @ [c]× for a constant
         # c, and ω × (ω × c) = ω (ω·c) − c |ω|²; the rest uses hydro.cross.
@@ -131,9 +133,10 @@ class AnalyticModel:
             vel = (vel + omega @ sp[i]) @ rot
             acc = (acc + omegadot @ sp[i] + centripetal) @ rot
             omega_in = omega @ rot
-            omega = omega_in + qd[:, i:i + 1] * _Z
-            omegadot = (omegadot @ rot + (omega_in @ _SKEW_Z) * qd[:, i:i + 1]
-                        + qdd[:, i:i + 1] * _Z)
+            omega = omega_in + qd[:, i : i + 1] * _Z
+            omegadot = (
+                omegadot @ rot + (omega_in @ _SKEW_Z) * qd[:, i : i + 1] + qdd[:, i : i + 1] * _Z
+            )
             grav = grav @ rot
             current = current @ rot
             w2 = np.einsum("bi,bi->b", omega, omega)[:, None]
@@ -141,8 +144,7 @@ class AnalyticModel:
             mass, com, inertia = self._bodies[i]
             acc_com = acc + omegadot @ scom[i] + omega * (omega @ com)[:, None] - w2 * com
             force = w_in * mass * acc_com - w_rest * mass * grav
-            torque = (-force @ scom[i]
-                      + w_in * (omegadot @ inertia + cross(omega, omega @ inertia)))
+            torque = -force @ scom[i] + w_in * (omegadot @ inertia + cross(omega, omega @ inertia))
 
             h = self._hydro[i]
             if h.density > 0.0:
@@ -152,8 +154,11 @@ class AnalyticModel:
                 udot = acc_b - cross(omega, u)
                 f_in, n_in = hydro.added_mass_inertial(h.added_mass, udot, omegadot)
                 f_co, n_co = hydro.added_mass_coriolis(h.added_mass, u, omega)
-                f_fluid = (w_in * (f_in + f_co) + w_damp * hydro.damping_force(h, u)
-                           + w_rest * hydro.buoyancy_force(h, grav))
+                f_fluid = (
+                    w_in * (f_in + f_co)
+                    + w_damp * hydro.damping_force(h, u)
+                    + w_rest * hydro.buoyancy_force(h, grav)
+                )
                 n_fluid = w_in * (n_in + n_co)
                 # the joint must supply what the fluid does not
                 force = force - f_fluid
@@ -175,8 +180,13 @@ class AnalyticModel:
             tau[:, i] = n_child[:, 2]
         return tau
 
-    def _one(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-             terms: tuple[float, float, float, float]) -> np.ndarray:
+    def _one(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        qdd: np.ndarray,
+        terms: tuple[float, float, float, float],
+    ) -> np.ndarray:
         return self._rnea(q, qd[None], qdd[None], np.array([terms], dtype=float))[0]
 
     # --- public API ------------------------------------------------------------------
@@ -263,8 +273,9 @@ class AnalyticModel:
             energy += self.gravity * self.arm.payload.mass * Ts[3][2, 3]
         return float(energy)
 
-    def step_rk4(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
-                 dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def step_rk4(
+        self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One classical Runge–Kutta step of length dt [s] with constant torque τ.
 
         Returns:

@@ -81,14 +81,16 @@ class LinkHydro:
         k = link.coefficients
         rho, r, L = water.density, link.radius, link.length
         displaced = rho * math.pi * r * r * L
-        added = np.array([
-            k.added_mass_axial * displaced,
-            k.added_mass_normal * displaced,
-            k.added_mass_normal * displaced,
-            0.0,
-            k.added_inertia_normal * displaced * L * L / 12.0,
-            k.added_inertia_normal * displaced * L * L / 12.0,
-        ])
+        added = np.array(
+            [
+                k.added_mass_axial * displaced,
+                k.added_mass_normal * displaced,
+                k.added_mass_normal * displaced,
+                0.0,
+                k.added_inertia_normal * displaced * L * L / 12.0,
+                k.added_inertia_normal * displaced * L * L / 12.0,
+            ]
+        )
         # ½ρ C_f S U with C_f = k_s √(μ / (ρ U L)), written to stay finite at ρ = 0 or μ = 0.
         u_ref = k.skin_friction_speed
         wetted = 2.0 * math.pi * r * L
@@ -97,9 +99,14 @@ class LinkHydro:
         return cls(
             added_mass=added,
             skin_friction=np.array([ds_axial, 0.0, 0.0]),
-            drag=half_rho * np.array([k.drag_axial * math.pi * r * r,
-                                      k.drag_normal * 2.0 * r * L,
-                                      k.drag_normal * 2.0 * r * L]),
+            drag=half_rho
+            * np.array(
+                [
+                    k.drag_axial * math.pi * r * r,
+                    k.drag_normal * 2.0 * r * L,
+                    k.drag_normal * 2.0 * r * L,
+                ]
+            ),
             lift=half_rho * np.array([0.0, k.lift * 2.0 * r * L, k.lift * 2.0 * r * L]),
             volume=float(link.volume),
             cob=np.array(link.cob, dtype=float),
@@ -107,8 +114,9 @@ class LinkHydro:
         )
 
 
-def added_mass_inertial(added_mass: np.ndarray, udot: np.ndarray,
-                        omegadot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def added_mass_inertial(
+    added_mass: np.ndarray, udot: np.ndarray, omegadot: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Acceleration part of the added-mass wrench: (−A_v u̇, −A_ω ω̇).
 
     Args:
@@ -122,8 +130,9 @@ def added_mass_inertial(added_mass: np.ndarray, udot: np.ndarray,
     return -added_mass[:3] * udot, -added_mass[3:] * omegadot
 
 
-def added_mass_coriolis(added_mass: np.ndarray, u: np.ndarray,
-                        omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def added_mass_coriolis(
+    added_mass: np.ndarray, u: np.ndarray, omega: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Velocity-product part of the added-mass wrench, Munk moment included.
 
     Args:

@@ -40,20 +40,24 @@ def dh_transform(alpha: float, a: float, d: float, theta: float) -> np.ndarray:
     """
     ct, st = np.cos(theta), np.sin(theta)
     ca, sa = np.cos(alpha), np.sin(alpha)
-    return np.array([
-        [ct, -st, 0.0, a],
-        [st * ca, ct * ca, -sa, -sa * d],
-        [st * sa, ct * sa, ca, ca * d],
-        [0.0, 0.0, 0.0, 1.0],
-    ])
+    return np.array(
+        [
+            [ct, -st, 0.0, a],
+            [st * ca, ct * ca, -sa, -sa * d],
+            [st * sa, ct * sa, ca, ca * d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
 
 
 def link_transforms(arm: ArmParams, q: np.ndarray) -> list[np.ndarray]:
     """Parent-to-child transforms T_k^{k-1}, k = 1..4, each (4, 4); q has shape (3,)."""
     q = vector("q", q, 3)
     thetas = (q[0], q[1], q[2], 0.0)
-    return [dh_transform(al, a, d, th) for (al, a, d), th in zip(dh_parameters(arm), thetas,
-                                                               strict=True)]
+    return [
+        dh_transform(al, a, d, th)
+        for (al, a, d), th in zip(dh_parameters(arm), thetas, strict=True)
+    ]
 
 
 def frames(arm: ArmParams, q: np.ndarray) -> list[np.ndarray]:
@@ -85,11 +89,13 @@ def jacobian(arm: ArmParams, q: np.ndarray) -> np.ndarray:
     s23, c23 = np.sin(q[1] + q[2]), np.cos(q[1] + q[2])
     dr2, dr3 = -(z - arm.d1), -L3 * s23
     dz2, dz3 = r - L1, L3 * c23
-    return np.array([
-        [-s1 * r, c1 * dr2, c1 * dr3],
-        [c1 * r, s1 * dr2, s1 * dr3],
-        [0.0, dz2, dz3],
-    ])
+    return np.array(
+        [
+            [-s1 * r, c1 * dr2, c1 * dr3],
+            [c1 * r, s1 * dr2, s1 * dr3],
+            [0.0, dz2, dz3],
+        ]
+    )
 
 
 def jacobian_dot(arm: ArmParams, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -106,15 +112,18 @@ def jacobian_dot(arm: ArmParams, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     zdot = dz2 * qd[1] + dz3 * qd[2]
     ddr3, ddz3 = -L3 * c23 * w23, -L3 * s23 * w23
     w1 = qd[0]
-    return np.array([
-        [-c1 * w1 * r - s1 * rdot, -s1 * w1 * dr2 - c1 * zdot, -s1 * w1 * dr3 + c1 * ddr3],
-        [-s1 * w1 * r + c1 * rdot, c1 * w1 * dr2 - s1 * zdot, c1 * w1 * dr3 + s1 * ddr3],
-        [0.0, rdot, ddz3],
-    ])
+    return np.array(
+        [
+            [-c1 * w1 * r - s1 * rdot, -s1 * w1 * dr2 - c1 * zdot, -s1 * w1 * dr3 + c1 * ddr3],
+            [-s1 * w1 * r + c1 * rdot, c1 * w1 * dr2 - s1 * zdot, c1 * w1 * dr3 + s1 * ddr3],
+            [0.0, rdot, ddz3],
+        ]
+    )
 
 
-def inverse(arm: ArmParams, p: np.ndarray, *,
-            elbow: Literal["up", "down"] = "up", tol: float = 1e-9) -> np.ndarray:
+def inverse(
+    arm: ArmParams, p: np.ndarray, *, elbow: Literal["up", "down"] = "up", tol: float = 1e-9
+) -> np.ndarray:
     """Closed-form inverse kinematics (2.3)–(2.4), with θ₂ corrected (docs/errata.md).
 
     Of the solutions with link 1 pointing towards the target (θ₁ = atan2(p_y, p_x)),
@@ -149,7 +158,8 @@ def inverse(arm: ArmParams, p: np.ndarray, *,
         point = ", ".join(f"{v:.4g}" for v in p)
         raise WorkspaceError(
             f"point ({point}) m is out of reach: it is {rho:.4g} m from joint 2, "
-            f"the arm reaches from {lo:.4g} to {hi:.4g} m")
+            f"the arm reaches from {lo:.4g} to {hi:.4g} m"
+        )
     c3 = float(np.clip((a * a + b * b - L2 * L2 - L3 * L3) / (2.0 * L2 * L3), -1.0, 1.0))
     s3 = np.sqrt(1.0 - c3 * c3) * (-1.0 if elbow == "up" else 1.0)
     c = L3 * c3 + L2

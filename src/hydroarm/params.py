@@ -111,8 +111,9 @@ class CylinderCoefficients:
 
     def undamped(self) -> CylinderCoefficients:
         """The same added mass with every damping coefficient set to zero."""
-        return dataclasses.replace(self, drag_normal=0.0, drag_axial=0.0, lift=0.0,
-                                   skin_friction=0.0)
+        return dataclasses.replace(
+            self, drag_normal=0.0, drag_axial=0.0, lift=0.0, skin_friction=0.0
+        )
 
 
 @dataclass(frozen=True)
@@ -168,8 +169,10 @@ class LinkParams:
             _positive(f"{self.name}.inertia[{i}]", value)
         a, b, c = inertia
         if a + b < c or b + c < a or a + c < b:
-            raise ParameterError(f"{self.name}.inertia {inertia} violates the triangle "
-                                 "inequality of principal moments")
+            raise ParameterError(
+                f"{self.name}.inertia {inertia} violates the triangle "
+                "inequality of principal moments"
+            )
         set_(self, "inertia", inertia)
 
 
@@ -276,8 +279,11 @@ def current_from_angles(speed: float, *, sideslip: float, attack: float) -> Vec3
     speed = _nonnegative("current speed", speed)
     b = _finite("sideslip", sideslip)
     a = _finite("attack", attack)
-    return (speed * math.cos(a) * math.cos(b), speed * math.sin(b),
-            speed * math.sin(a) * math.cos(b))
+    return (
+        speed * math.cos(a) * math.cos(b),
+        speed * math.sin(b),
+        speed * math.sin(a) * math.cos(b),
+    )
 
 
 @dataclass(frozen=True)
@@ -307,8 +313,7 @@ class Water:
         """No fluid: density and viscosity zero."""
         return cls(density=0.0, viscosity=0.0)
 
-    def with_current(self, speed: float, *, sideslip: float = 0.0,
-                     attack: float = 0.0) -> Water:
+    def with_current(self, speed: float, *, sideslip: float = 0.0, attack: float = 0.0) -> Water:
         """A copy with the current set from speed [m/s] and angles [rad]."""
         current = current_from_angles(speed, sideslip=sideslip, attack=attack)
         return dataclasses.replace(self, current=current)
@@ -321,8 +326,9 @@ def perturb(arm: ArmParams, *, rel: float, rng: np.random.Generator) -> ArmParam
     which keeps them physically consistent), the position of its centres of gravity
     and buoyancy along the link, and each hydrodynamic coefficient, are multiplied
     independently by ``1 + rel·u`` with ``u`` uniform in [-1, 1]. Lengths and d₁
-    (the kinematics, which a calibration fixes) and the payload are left as they are. Draws come from ``rng`` in a fixed order, so a
-    seeded generator gives a reproducible arm.
+    (the kinematics, which a calibration fixes) and the payload are left as they are.
+    Draws come from ``rng`` in a fixed order, so a seeded generator gives a
+    reproducible arm.
 
     Args:
         arm: nominal parameters.
@@ -343,13 +349,21 @@ def perturb(arm: ArmParams, *, rel: float, rng: np.random.Generator) -> ArmParam
     for lk in arm.links:
         coeffs = lk.coefficients
         new_coeffs = dataclasses.replace(
-            coeffs, **{f.name: getattr(coeffs, f.name) * scale()
-                       for f in dataclasses.fields(coeffs)})
+            coeffs,
+            **{f.name: getattr(coeffs, f.name) * scale() for f in dataclasses.fields(coeffs)},
+        )
         com = (lk.com[0] * scale(), lk.com[1], lk.com[2])
         cob = (lk.cob[0] * scale(), lk.cob[1], lk.cob[2])
         inertia_scale = scale()
-        links.append(dataclasses.replace(
-            lk, mass=lk.mass * scale(), volume=lk.volume * scale(),
-            inertia=tuple(i * inertia_scale for i in lk.inertia), com=com, cob=cob,
-            coefficients=new_coeffs))
+        links.append(
+            dataclasses.replace(
+                lk,
+                mass=lk.mass * scale(),
+                volume=lk.volume * scale(),
+                inertia=tuple(i * inertia_scale for i in lk.inertia),
+                com=com,
+                cob=cob,
+                coefficients=new_coeffs,
+            )
+        )
     return dataclasses.replace(arm, links=tuple(links))

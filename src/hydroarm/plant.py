@@ -52,9 +52,16 @@ NUMERIC_NAME = "hydroarm_hydro"
 #: Layout of the ``hydroarm_hydro`` numeric: a header, then one record per link.
 NUMERIC_LAYOUT = {
     "header": ("version", "mode (0 none, 1 paper, 2 mujoco)", "density [kg/m^3]", "nlinks"),
-    "link": ("body id", "cob site id", "geom id",
-             "added mass x y z [kg], rx ry rz [kg m^2] (paper: site frame; mujoco: geom frame)",
-             "D_S x y z [N s/m]", "D_D x y z [kg/m]", "D_L x y z [kg/m]", "volume [m^3]"),
+    "link": (
+        "body id",
+        "cob site id",
+        "geom id",
+        "added mass x y z [kg], rx ry rz [kg m^2] (paper: site frame; mujoco: geom frame)",
+        "D_S x y z [N s/m]",
+        "D_D x y z [kg/m]",
+        "D_L x y z [kg/m]",
+        "volume [m^3]",
+    ),
 }
 NUMERIC_VERSION = 1.0
 HEADER = 4
@@ -91,8 +98,15 @@ def ellipsoid_fluidcoef(link_coefficients_drag_normal: float) -> list[float]:
     return [2.0 * link_coefficients_drag_normal / math.pi, 0.25, 1.5, 1.0, 1.0]
 
 
-def build_spec(arm: ArmParams, water: Water, *, mode: Mode, timestep: float = 0.001,
-               integrator: str = "RK4", gravity: float = GRAVITY) -> mujoco.MjSpec:
+def build_spec(
+    arm: ArmParams,
+    water: Water,
+    *,
+    mode: Mode,
+    timestep: float = 0.001,
+    integrator: str = "RK4",
+    gravity: float = GRAVITY,
+) -> mujoco.MjSpec:
     """The scene as an ``MjSpec`` with ``arm``, ``water`` and ``mode`` applied.
 
     Args:
@@ -108,10 +122,12 @@ def build_spec(arm: ArmParams, water: Water, *, mode: Mode, timestep: float = 0.
         raise PlantError(f"unknown hydrodynamics mode {mode!r}; choose one of {MODES}")
     if not (timestep > 0.0 and math.isfinite(timestep)):
         raise PlantError(f"timestep must be > 0 s, got {timestep!r}")
-    integrators = {"RK4": mujoco.mjtIntegrator.mjINT_RK4,
-                   "Euler": mujoco.mjtIntegrator.mjINT_EULER,
-                   "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-                   "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+    integrators = {
+        "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+        "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+        "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+        "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    }
     if integrator not in integrators:
         raise PlantError(f"unknown integrator {integrator!r}; choose one of {list(integrators)}")
 
@@ -151,9 +167,15 @@ def build_spec(arm: ArmParams, water: Water, *, mode: Mode, timestep: float = 0.
         pay.mass = arm.payload.mass
         pay.inertia = [inertia, inertia, inertia]
         pay.explicitinertial = True
-        pay.add_geom(name="payload_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                     size=[arm.payload.radius, 0, 0], contype=0, conaffinity=0,
-                     rgba=[0.3, 0.3, 0.35, 1.0], group=2)
+        pay.add_geom(
+            name="payload_geom",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[arm.payload.radius, 0, 0],
+            contype=0,
+            conaffinity=0,
+            rgba=[0.3, 0.3, 0.35, 1.0],
+            group=2,
+        )
 
     spec.add_numeric(name=NUMERIC_NAME, data=[0.0] * (HEADER + 3 * LINK_STRIDE))
     return spec
@@ -165,9 +187,15 @@ def _link_hydro_for_mode(arm: ArmParams, water: Water, mode: Mode) -> list[hydro
     return [hydro.LinkHydro.of(lk, water) for lk in arm.links]
 
 
-def build_model(arm: ArmParams | None = None, water: Water | None = None, *,
-                mode: Mode = "mujoco", timestep: float = 0.001, integrator: str = "RK4",
-                gravity: float = GRAVITY) -> mujoco.MjModel:
+def build_model(
+    arm: ArmParams | None = None,
+    water: Water | None = None,
+    *,
+    mode: Mode = "mujoco",
+    timestep: float = 0.001,
+    integrator: str = "RK4",
+    gravity: float = GRAVITY,
+) -> mujoco.MjModel:
     """Compile the plant for ``arm`` in ``water`` and install the passive callback.
 
     Args:
@@ -185,18 +213,24 @@ def build_model(arm: ArmParams | None = None, water: Water | None = None, *,
     """
     arm = ArmParams.paper() if arm is None else arm
     water = Water() if water is None else water
-    spec = build_spec(arm, water, mode=mode, timestep=timestep, integrator=integrator,
-                      gravity=gravity)
+    spec = build_spec(
+        arm, water, mode=mode, timestep=timestep, integrator=integrator, gravity=gravity
+    )
     with callback_suspended():
         model = spec.compile()
-    write_hydro_numeric(model, _link_hydro_for_mode(arm, water, mode), mode=mode,
-                        density=0.0 if mode == "none" else water.density)
+    write_hydro_numeric(
+        model,
+        _link_hydro_for_mode(arm, water, mode),
+        mode=mode,
+        density=0.0 if mode == "none" else water.density,
+    )
     install_callback()
     return model
 
 
-def write_hydro_numeric(model: mujoco.MjModel, links: list[hydro.LinkHydro], *,
-                        mode: Mode, density: float) -> None:
+def write_hydro_numeric(
+    model: mujoco.MjModel, links: list[hydro.LinkHydro], *, mode: Mode, density: float
+) -> None:
     """Store the hydrodynamic parameters in ``model``'s ``hydroarm_hydro`` numeric.
 
     In ``mujoco`` mode the added mass written is MuJoCo's ellipsoid one
@@ -214,11 +248,12 @@ def write_hydro_numeric(model: mujoco.MjModel, links: list[hydro.LinkHydro], *,
             added = model.geom_fluid[geom, 6:12] * model.opt.density
         else:
             added = h.added_mass
-        rec = np.concatenate([[body, site, geom], added, h.skin_friction, h.drag, h.lift,
-                              [h.volume]])
+        rec = np.concatenate(
+            [[body, site, geom], added, h.skin_friction, h.drag, h.lift, [h.volume]]
+        )
         start = HEADER + i * LINK_STRIDE
-        data[start:start + LINK_STRIDE] = rec
-    model.numeric_data[adr:adr + data.size] = data
+        data[start : start + LINK_STRIDE] = rec
+    model.numeric_data[adr : adr + data.size] = data
     _LAYOUTS.pop(model, None)
 
 
@@ -244,15 +279,21 @@ def _layout(model: mujoco.MjModel) -> _Layout | None:
     nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, NUMERIC_NAME)
     if nid >= 0:
         adr, size = model.numeric_adr[nid], model.numeric_size[nid]
-        data = np.array(model.numeric_data[adr:adr + size])
+        data = np.array(model.numeric_data[adr : adr + size])
         mode = float(data[1])
         if data[0] == NUMERIC_VERSION and mode != 0.0:
             links = []
             for i in range(int(data[3])):
-                rec = data[HEADER + i * LINK_STRIDE: HEADER + (i + 1) * LINK_STRIDE]
-                h = hydro.LinkHydro(added_mass=rec[3:9], skin_friction=rec[9:12],
-                                    drag=rec[12:15], lift=rec[15:18], volume=float(rec[18]),
-                                    cob=np.zeros(3), density=float(data[2]))
+                rec = data[HEADER + i * LINK_STRIDE : HEADER + (i + 1) * LINK_STRIDE]
+                h = hydro.LinkHydro(
+                    added_mass=rec[3:9],
+                    skin_friction=rec[9:12],
+                    drag=rec[12:15],
+                    lift=rec[15:18],
+                    volume=float(rec[18]),
+                    cob=np.zeros(3),
+                    density=float(data[2]),
+                )
                 links.append((int(rec[0]), int(rec[1]), int(rec[2]), h))
             rows = np.repeat(np.arange(model.nv), model.M_rownnz)
             cols = np.array(model.M_colind)
@@ -349,8 +390,7 @@ def joint_indices(model: mujoco.MjModel) -> np.ndarray:
     return np.array([model.jnt_qposadr[i] for i in ids])
 
 
-def set_state(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray,
-              qd: np.ndarray) -> None:
+def set_state(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray, qd: np.ndarray) -> None:
     """Set joint angles q (3,) [rad] and velocities qd (3,) [rad/s], then mj_forward."""
     data.qpos[:] = q
     data.qvel[:] = qd
