@@ -1,0 +1,434 @@
+"""Task-space reference trajectories of the paper's §4 and their joint-space references.
+
+Positions are tool-tip positions in the base frame of :mod:`hydroarm.params` (origin
+at the foot of joint 1, z up) [m]; velocities [m/s], accelerations [m/s²]; time [s]
+from the start of the trajectory.
+
+Two paths, each run once with the same smooth time scaling (:func:`quintic`, zero
+velocity and acceleration at both ends):
+
+* :class:`Line` — the paper's straight line of 0.52 m from (0.2, 0.6, 0.5) m to
+  (0.5, 0.3, 0.2) m in 10 s (§4.2), :meth:`Line.paper`.
+* :class:`Circle` — the paper's circle of diameter 0.4 m "in 3D space" (§4.1), whose
+  centre and plane the paper does not give; :meth:`Circle.paper` documents the choice.
+
+:class:`JointReference` turns a task-space trajectory into (q_d, q̇_d, q̈_d) by the
+closed-form inverse kinematics: q̇_d = J⁻¹ṗ and q̈_d = J⁻¹(p̈ − J̇q̇_d), so that the
+three are consistent derivatives of one another. :func:`validate` checks a whole
+trajectory against the workspace and its singularities before a run.
+
+Before and after the trajectory (t < 0, t > duration) the reference holds its end
+point at rest.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+
+from hydroarm import kinematics
+from hydroarm._checks import vector
+from hydroarm.kinematics import WorkspaceError
+from hydroarm.params import ArmParams, ParameterError
+
+Elbow = Literal["up", "down"]
+
+#: The paper's initial task-space position error (x, y, z) [m], §4.2, read as
+#: desired − actual; see :func:`initial_joints`.
+PAPER_INITIAL_ERROR: tuple[float, float, float] = (0.1, 0.3, 0.25)
+
+#: Default smallest |sin θ₃| accepted by :func:`validate` and :class:`JointReference`
+#: (θ₃ = 0 or π, the arm stretched or folded, is singular).
+MIN_SIN_ELBOW = 0.05
+#: Default smallest distance [m] of the tool tip from the z axis (a singularity of
+#: joint 1).
+MIN_AXIS_DISTANCE = 0.02
+
+
+class SingularityError(WorkspaceError):
+    """A reference point lies at or too near a kinematic singularity."""
+
+
+def _vec3(name: str, value: object) -> np.ndarray:
+    try:
+        return vector(name, value, 3)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from exc
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0.0):
+        raise ParameterError(f"{name} must be > 0 and finite, got {value!r}")
+    return value
+
+
+def _time(t: float) -> float:
+    t = float(t)
+    if not math.isfinite(t):
+        raise ValueError(f"time must be finite, got {t!r}")
+    return t
+
+
+def quintic(t: float, duration: float) -> tuple[float, float, float]:
+    """The quintic time scaling s(t) = 10τ³ − 15τ⁴ + 6τ⁵, τ = t/duration.
+
+    s goes from 0 to 1 with zero first and second derivatives at both ends; outside
+    [0, duration] it is held at 0 or 1.
+
+    Args:
+        t: time [s].
+        duration: length of the motion [s], > 0.
+
+    Returns:
+        (s, ṡ [1/s], s̈ [1/s²]).
+    """
+    t = _time(t)
+    if t <= 0.0:
+        return 0.0, 0.0, 0.0
+    if t >= duration:
+        return 1.0, 0.0, 0.0
+    tau = t / duration
+    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+    sd = 30.0 * tau**2 * (1.0 - tau) ** 2 / duration
+    sdd = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / duration**2
+    return float(s), float(sd), float(sdd)
+
+
+class Trajectory(Protocol):
+    """A task-space reference: what :func:`task_reference` and the rest accept."""
+
+    @property
+    def duration(self) -> float:
+        """Length of the motion [s]."""
+        ...
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, ṗ, p̈) at time t, each (3,) [m, m/s, m/s²]."""
+        ...
+
+
+@dataclass(frozen=True)
+class Line:
+    """A straight line from ``start`` to ``end`` with the quintic time scaling.
+
+    Attributes:
+        start: first point (3,) [m], base frame.
+        end: last point (3,) [m], base frame.
+        duration: time to go from start to end [s], > 0.
+    """
+
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    duration: float = 10.0
+
+    def __post_init__(self) -> None:
+        start, end = _vec3("start", self.start), _vec3("end", self.end)
+        if np.linalg.norm(end - start) == 0.0:
+            raise ParameterError("end must differ from start")
+        object.__setattr__(self, "start", tuple(float(x) for x in start))
+        object.__setattr__(self, "end", tuple(float(x) for x in end))
+        object.__setattr__(self, "duration", _positive("duration", self.duration))
+
+    @classmethod
+    def paper(cls) -> Line:
+        """The paper's line (§4.2): (0.2, 0.6, 0.5) → (0.5, 0.3, 0.2) m in 10 s, 0.52 m."""
+        return cls((0.2, 0.6, 0.5), (0.5, 0.3, 0.2), 10.0)
+
+    @property
+    def length(self) -> float:
+        """Length of the line [m]."""
+        return float(np.linalg.norm(np.subtract(self.end, self.start)))
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, ṗ, p̈) at time t [s], each (3,) [m, m/s, m/s²], base frame."""
+        s, sd, sdd = quintic(t, self.duration)
+        a, d = np.array(self.start), np.subtract(self.end, self.start)
+        if s == 1.0:
+            return np.array(self.end), np.zeros(3), np.zeros(3)
+        return a + s * d, sd * d, sdd * d
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A circle in a plane of any orientation, run with the quintic time scaling.
+
+    The point at angle φ is c + r(cos φ·u + sin φ·v), with u the unit vector of the
+    plane along ``start_direction`` (its component in the plane), v = n × u, and
+    φ = 2π·revolutions·s(t). The motion is counter-clockwise seen from the tip of n.
+
+    Attributes:
+        centre: centre c (3,) [m], base frame.
+        radius: radius r [m], > 0.
+        normal: normal n of the plane (3,), any non-zero length.
+        duration: time of the whole motion [s], > 0.
+        revolutions: number of turns, > 0.
+        start_direction: direction (3,) from the centre towards the first point; its
+            component normal to the plane is dropped. Default: +z (the highest point
+            of the circle), or +x when the plane is horizontal.
+    """
+
+    centre: tuple[float, float, float]
+    radius: float
+    normal: tuple[float, float, float]
+    duration: float = 20.0
+    revolutions: float = 1.0
+    start_direction: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "centre", tuple(float(x) for x in _vec3("centre", self.centre)))
+        set_(self, "radius", _positive("radius", self.radius))
+        n = _vec3("normal", self.normal)
+        if np.linalg.norm(n) == 0.0:
+            raise ParameterError("normal must be non-zero")
+        n = n / np.linalg.norm(n)
+        set_(self, "normal", tuple(float(x) for x in n))
+        set_(self, "duration", _positive("duration", self.duration))
+        set_(self, "revolutions", _positive("revolutions", self.revolutions))
+        if self.start_direction is None:
+            ref = np.array([0.0, 0.0, 1.0]) if abs(n[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
+        else:
+            ref = _vec3("start_direction", self.start_direction)
+        u = ref - (ref @ n) * n
+        if np.linalg.norm(u) < 1e-9 * max(1.0, float(np.linalg.norm(ref))):
+            raise ParameterError("start_direction must not be parallel to normal")
+        u = u / np.linalg.norm(u)
+        set_(self, "start_direction", tuple(float(x) for x in u))
+
+    @classmethod
+    def paper(cls) -> Circle:
+        """A circle of diameter 0.4 m in 3-D space (§4.1); centre and plane are ours.
+
+        The paper gives only the diameter. The choice here: centred on the midpoint
+        (0.35, 0.45, 0.35) m of the paper's line, in the plane perpendicular to that
+        line (normal (1, −1, −1)/√3, a plane tilted against every base axis), starting
+        at its highest point c + 0.2·(1, −1, 2)/√6 ≈ (0.432, 0.368, 0.513) m and
+        running once round in 20 s (peak speed 0.118 m/s, close to the line's
+        0.098 m/s). Every point lies 0.35 to 0.72 m from joint 2, inside the reach
+        0.8 m with ≥ 0.078 m to spare, at least 0.37 m from the z axis, with
+        |sin θ₃| ≥ 0.77 on the elbow-up branch (far from the stretched and folded
+        singularities); the tests check these margins.
+        """
+        return cls(
+            centre=(0.35, 0.45, 0.35),
+            radius=0.2,
+            normal=(1.0, -1.0, -1.0),
+            duration=20.0,
+        )
+
+    @property
+    def diameter(self) -> float:
+        """Diameter 2r [m]."""
+        return 2.0 * self.radius
+
+    @property
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The plane's orthonormal frame (u, v, n), each (3,), base frame."""
+        u, n = np.array(self.start_direction), np.array(self.normal)
+        return u, np.cross(n, u), n
+
+    @property
+    def start(self) -> tuple[float, float, float]:
+        """First point c + r·u (3,) [m]."""
+        p = np.array(self.centre) + self.radius * np.array(self.start_direction)
+        return tuple(float(x) for x in p)  # type: ignore[return-value]
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, ṗ, p̈) at time t [s], each (3,) [m, m/s, m/s²], base frame."""
+        s, sd, sdd = quintic(t, self.duration)
+        turn = 2.0 * math.pi * self.revolutions
+        phi, phid, phidd = turn * s, turn * sd, turn * sdd
+        u, v, _ = self.axes
+        radial = math.cos(phi) * u + math.sin(phi) * v
+        tangent = -math.sin(phi) * u + math.cos(phi) * v
+        r = self.radius
+        p = np.array(self.centre) + r * radial
+        return p, r * phid * tangent, r * phidd * tangent - r * phid * phid * radial
+
+
+def task_reference(traj: Trajectory, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Task-space reference of ``traj`` at time t [s].
+
+    Returns:
+        (p [m], ṗ [m/s], p̈ [m/s²]), each (3,), base frame.
+    """
+    return traj.sample(_time(t))
+
+
+def _point(p: np.ndarray) -> str:
+    return "(" + ", ".join(f"{x:.4g}" for x in p) + ") m"
+
+
+def _check_singular(
+    arm: ArmParams,
+    p: np.ndarray,
+    q: np.ndarray,
+    t: float,
+    *,
+    min_sin_elbow: float,
+    min_axis_distance: float,
+) -> None:
+    axis = float(np.hypot(p[0], p[1]))
+    if axis < min_axis_distance:
+        raise SingularityError(
+            f"point {_point(p)} at t = {t:.4g} s is {axis:.3g} m from the z axis "
+            f"(joint-1 singularity; at least {min_axis_distance:.3g} m required)"
+        )
+    s3 = abs(math.sin(float(q[2])))
+    if s3 < min_sin_elbow:
+        raise SingularityError(
+            f"point {_point(p)} at t = {t:.4g} s is near the elbow singularity: "
+            f"|sin θ₃| = {s3:.3g} < {min_sin_elbow:.3g} (arm stretched or folded)"
+        )
+
+
+class JointReference:
+    """Joint-space reference (q_d, q̇_d, q̈_d) of a task-space trajectory.
+
+    Args:
+        arm: arm parameters (kinematics only).
+        traj: the task-space trajectory.
+        elbow: inverse-kinematics branch, "up" (θ₃ ≤ 0) or "down"; see
+            :func:`hydroarm.kinematics.inverse`.
+        min_sin_elbow: smallest |sin θ₃| accepted.
+        min_axis_distance: smallest distance of the tip from the z axis [m].
+
+    :meth:`sample` raises :class:`~hydroarm.kinematics.WorkspaceError` (or its
+    subclass :class:`SingularityError`) naming the point and the time when the
+    reference leaves the workspace or comes near a singularity.
+    """
+
+    def __init__(
+        self,
+        arm: ArmParams,
+        traj: Trajectory,
+        *,
+        elbow: Elbow = "up",
+        min_sin_elbow: float = MIN_SIN_ELBOW,
+        min_axis_distance: float = MIN_AXIS_DISTANCE,
+    ) -> None:
+        if elbow not in ("up", "down"):
+            raise ParameterError(f"elbow must be 'up' or 'down', got {elbow!r}")
+        self.arm = arm
+        self.traj = traj
+        self.elbow: Elbow = elbow
+        self.min_sin_elbow = float(min_sin_elbow)
+        self.min_axis_distance = float(min_axis_distance)
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q_d [rad], q̇_d [rad/s], q̈_d [rad/s²]) at time t [s], each (3,)."""
+        t = _time(t)
+        p, pd, pdd = self.traj.sample(t)
+        try:
+            q = kinematics.inverse(self.arm, p, elbow=self.elbow)
+        except WorkspaceError as exc:
+            raise WorkspaceError(f"at t = {t:.4g} s: {exc}") from exc
+        _check_singular(
+            self.arm,
+            p,
+            q,
+            t,
+            min_sin_elbow=self.min_sin_elbow,
+            min_axis_distance=self.min_axis_distance,
+        )
+        J = kinematics.jacobian(self.arm, q)
+        qd = np.linalg.solve(J, pd)
+        Jd = kinematics.jacobian_dot(self.arm, q, qd)
+        qdd = np.linalg.solve(J, pdd - Jd @ qd)
+        return q, qd, qdd
+
+
+def validate(
+    arm: ArmParams,
+    traj: Trajectory,
+    *,
+    samples: int = 401,
+    elbow: Elbow = "up",
+    margin: float = 0.0,
+    min_sin_elbow: float = MIN_SIN_ELBOW,
+    min_axis_distance: float = MIN_AXIS_DISTANCE,
+) -> None:
+    """Check that every point of ``traj`` is reachable and away from singularities.
+
+    ``samples`` evenly spaced times over [0, duration] are checked, in order.
+
+    Args:
+        arm: arm parameters.
+        traj: the trajectory.
+        samples: number of times checked, ≥ 2.
+        elbow: inverse-kinematics branch.
+        margin: distance [m] every point must keep inside the reachable shell
+            |L₂ − L₃| + margin ≤ ρ ≤ L₂ + L₃ − margin, ρ the distance from joint 2.
+        min_sin_elbow: smallest |sin θ₃| accepted.
+        min_axis_distance: smallest distance from the z axis [m].
+
+    Raises:
+        WorkspaceError: naming the first point out of reach (margin included) and
+            its time.
+        SingularityError: naming the first point too near a singularity.
+    """
+    if int(samples) < 2:
+        raise ParameterError(f"samples must be >= 2, got {samples!r}")
+    margin = float(margin)
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise ParameterError(f"margin must be >= 0, got {margin!r}")
+    L1, L2, L3 = arm.lengths
+    lo, hi = abs(L2 - L3) + margin, L2 + L3 - margin
+    for t in np.linspace(0.0, traj.duration, int(samples)):
+        p, _, _ = traj.sample(float(t))
+        rho = float(np.hypot(np.hypot(p[0], p[1]) - L1, p[2] - arm.d1))
+        if not lo <= rho <= hi:
+            raise WorkspaceError(
+                f"point {_point(p)} at t = {t:.4g} s is out of reach: it is {rho:.4g} m "
+                f"from joint 2, the arm reaches from {lo:.4g} to {hi:.4g} m"
+                + (f" with a margin of {margin:.3g} m" if margin else "")
+            )
+        q = kinematics.inverse(arm, p, elbow=elbow)
+        _check_singular(
+            arm,
+            p,
+            q,
+            float(t),
+            min_sin_elbow=min_sin_elbow,
+            min_axis_distance=min_axis_distance,
+        )
+
+
+def initial_joints(
+    arm: ArmParams,
+    traj: Trajectory,
+    error: tuple[float, float, float] | np.ndarray = PAPER_INITIAL_ERROR,
+    *,
+    elbow: Elbow = "up",
+) -> np.ndarray:
+    """Initial joint angles (3,) [rad] with a given initial task-space error.
+
+    The paper (§4.2) gives the initial position errors in x, y, z as 0.1, 0.3 and
+    0.25 m without saying which way round. Read as actual − desired, the arm would
+    start at (0.2, 0.6, 0.5) + (0.1, 0.3, 0.25) = (0.3, 0.9, 0.75) m, 0.99 m from
+    joint 2 and out of its 0.8 m reach. So the error is read as desired − actual: the
+    arm starts at p_d(0) − error, (0.1, 0.3, 0.25) m for the paper's line.
+
+    Args:
+        arm: arm parameters.
+        traj: the trajectory; its point at t = 0 is the desired start.
+        error: desired − actual tool-tip position (3,) [m] at t = 0.
+        elbow: inverse-kinematics branch.
+
+    Returns:
+        Joint angles q(0) (3,) [rad] that put the tool tip at p_d(0) − error.
+
+    Raises:
+        WorkspaceError: that point is out of reach.
+    """
+    err = vector("error", error, 3)
+    p0, _, _ = traj.sample(0.0)
+    actual = p0 - err
+    try:
+        return kinematics.inverse(arm, actual, elbow=elbow)
+    except WorkspaceError as exc:
+        raise WorkspaceError(f"initial point p_d(0) − error: {exc}") from exc
