@@ -40,11 +40,12 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from hydroarm import hydro
+from hydroarm import hydro, native
 from hydroarm.hydro import cross
 from hydroarm.params import GRAVITY, ArmParams, Water
 
 Mode = Literal["paper", "mujoco", "none"]
+Backend = Literal["auto", "native", "python"]
 MODES: tuple[str, ...] = ("paper", "mujoco", "none")
 _MODE_CODE = {"none": 0.0, "paper": 1.0, "mujoco": 2.0}
 
@@ -165,6 +166,8 @@ def build_spec(
         pay = spec.body("link3").add_body(name="payload", pos=[arm.links[2].length, 0, 0])
         inertia = arm.payload.inertia
         pay.mass = arm.payload.mass
+        pay.ipos = [0.0, 0.0, 0.0]
+        pay.iquat = [1.0, 0.0, 0.0, 0.0]
         pay.inertia = [inertia, inertia, inertia]
         pay.explicitinertial = True
         pay.add_geom(
@@ -195,6 +198,7 @@ def build_model(
     timestep: float = 0.001,
     integrator: str = "RK4",
     gravity: float = GRAVITY,
+    backend: Backend = "auto",
 ) -> mujoco.MjModel:
     """Compile the plant for ``arm`` in ``water`` and install the passive callback.
 
@@ -206,6 +210,7 @@ def build_model(
         integrator: MuJoCo integrator; RK4 by default, so that the plant and the
             analytic model's RK4 integrate the same equations the same way.
         gravity: gravitational acceleration [m/s²].
+        backend: which passive callback to install, see :func:`install_callback`.
 
     Returns:
         The compiled model, hydrodynamic parameters stored in its ``hydroarm_hydro``
@@ -224,7 +229,7 @@ def build_model(
         mode=mode,
         density=0.0 if mode == "none" else water.density,
     )
-    install_callback()
+    install_callback(backend=backend)
     return model
 
 
@@ -352,14 +357,25 @@ def passive_python(model: mujoco.MjModel, data: mujoco.MjData) -> None:
 _installed: dict[str, object] = {"callback": None}
 
 
-def install_callback(callback: object | None = None) -> None:
+def install_callback(callback: object | None = None, *, backend: Backend = "auto") -> None:
     """Install the hydrodynamics passive callback process-wide (idempotent).
 
     Args:
-        callback: what to install; default the Python reference
-            :func:`passive_python`.
+        callback: what to install; default chosen by ``backend``.
+        backend: used when ``callback`` is None: ``"native"`` the C callback of
+            :mod:`hydroarm.native` (raises ``NativeUnavailableError`` if it cannot be
+            built), ``"python"`` the reference :func:`passive_python`, ``"auto"`` the
+            native one when available, else the Python one (with one warning).
     """
-    callback = passive_python if callback is None else callback
+    if callback is None:
+        if backend not in ("auto", "native", "python"):
+            raise PlantError(f"unknown backend {backend!r}; choose auto, native or python")
+        if backend == "native":
+            callback = native.callback()
+        elif backend == "auto" and native.available():
+            callback = native.callback()
+        else:
+            callback = passive_python
     if _installed["callback"] is not callback or mujoco.get_mjcb_passive() is None:
         mujoco.set_mjcb_passive(callback)
         _installed["callback"] = callback

@@ -1,0 +1,276 @@
+"""The plant's hydrodynamic passive forces in C: build, cache and load the library.
+
+``native/hydro_passive.c`` is a line-by-line C translation of
+:func:`hydroarm.plant.passive_python` (the readable reference; the tests hold the two to
+rounding). It is compiled on first use with the C compiler (``$CC``, else ``cc`` or
+``gcc``) against the headers and ``libmujoco`` shipped in the installed ``mujoco`` wheel,
+into a cache folder keyed by a hash of the source, the compiler command and the mujoco
+version:
+
+* ``$HYDROARM_NATIVE_CACHE`` if set;
+* else ``native/_build/`` next to the source, if writable;
+* else ``$XDG_CACHE_HOME/hydroarm`` (``~/.cache/hydroarm``).
+
+The library is written to a temporary file and moved into place with :func:`os.replace`,
+so parallel processes building at once do not clash. Where it cannot be built (no
+compiler, no headers, compiler error) :func:`load` returns None and warns once per
+process with the reason, and the plant falls back to the Python callback.
+``HYDROARM_NATIVE=0`` disables the native callback without a warning.
+
+``python -m hydroarm.native`` builds the library and prints its path (exit status 1 and
+the reason on stderr if it cannot).
+
+The function handed to ``mujoco.set_mjcb_passive`` is a ctypes function pointer: the
+bindings recognise ``ctypes._CFuncPtr`` and install its raw address as ``mjcb_passive``,
+so MuJoCo calls the C function directly, without the GIL (``mujoco.rollout`` threads run
+in parallel) and without the Python callback's restriction on compiling models.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import warnings
+from pathlib import Path
+
+import mujoco
+
+SOURCE = Path(__file__).resolve().parent / "native" / "hydro_passive.c"
+LIBRARY_STEM = "hydro_passive"
+CFLAGS = ("-O2", "-std=c11", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra")
+
+_lock = threading.Lock()
+_state: dict[str, object] = {"tried": False, "lib": None, "reason": None, "warned": False}
+
+
+class NativeUnavailableError(RuntimeError):
+    """The native callback was asked for but cannot be built or loaded."""
+
+
+class NativeFallbackWarning(UserWarning):
+    """The native callback is unavailable and the Python one is used instead."""
+
+
+def _mujoco_dir() -> Path:
+    return Path(mujoco.__file__).resolve().parent
+
+
+def mujoco_include_dir() -> Path:
+    """The folder holding ``mujoco/mujoco.h`` in the installed wheel."""
+    return _mujoco_dir() / "include"
+
+
+def mujoco_library() -> Path:
+    """The ``libmujoco`` shared library of the installed wheel.
+
+    Raises:
+        NativeUnavailableError: the wheel holds no libmujoco next to the bindings.
+    """
+    here = _mujoco_dir()
+    candidates = sorted(here.glob("libmujoco.so*")) + sorted(here.glob("libmujoco*.dylib"))
+    if not candidates:
+        raise NativeUnavailableError(f"no libmujoco shared library in {here}")
+    # prefer the fully versioned name (the soname of the Linux wheels)
+    return max(candidates, key=lambda p: len(p.name))
+
+
+def compiler() -> list[str]:
+    """The C compiler command: ``$CC`` split into words, else ``cc`` or ``gcc``.
+
+    Raises:
+        NativeUnavailableError: none is found.
+    """
+    env = os.environ.get("CC", "").strip()
+    if env:
+        words = shlex.split(env)
+        if shutil.which(words[0]) is None:
+            raise NativeUnavailableError(f"C compiler $CC={env!r} not found")
+        return words
+    for name in ("cc", "gcc"):
+        path = shutil.which(name)
+        if path is not None:
+            return [path]
+    raise NativeUnavailableError("no C compiler found (set $CC, or install gcc)")
+
+
+def _build_key(cc: list[str]) -> str:
+    digest = hashlib.sha256()
+    digest.update(SOURCE.read_bytes())
+    digest.update(f"\0mujoco {mujoco.__version__}\0".encode())
+    digest.update(" ".join([*cc, *CFLAGS]).encode())
+    digest.update(f"\0{sys.platform}".encode())
+    return digest.hexdigest()[:16]
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(folder, os.W_OK | os.X_OK)
+
+
+def cache_dir() -> Path:
+    """The folder the library is built into (see the module docstring for the order)."""
+    env = os.environ.get("HYDROARM_NATIVE_CACHE")
+    if env:
+        return Path(env)
+    local = SOURCE.parent / "_build"
+    if _writable(local):
+        return local
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(xdg) / "hydroarm"
+
+
+def library_path() -> Path:
+    """Where the library for the current source, compiler and mujoco version lives."""
+    suffix = ".dylib" if sys.platform == "darwin" else ".so"
+    return cache_dir() / f"{LIBRARY_STEM}-{_build_key(compiler())}{suffix}"
+
+
+def build(force: bool = False) -> Path:
+    """Compile the library unless an up-to-date one is cached; return its path.
+
+    Args:
+        force: rebuild even if the cached library exists.
+
+    Returns:
+        Path of the shared library.
+
+    Raises:
+        NativeUnavailableError: no compiler, no headers or library, or the compiler
+            failed (its output is in the message).
+    """
+    if not SOURCE.exists():
+        raise NativeUnavailableError(f"C source {SOURCE} is missing")
+    cc = compiler()
+    include = mujoco_include_dir()
+    if not (include / "mujoco" / "mujoco.h").exists():
+        raise NativeUnavailableError(f"MuJoCo headers not found in {include}")
+    lib = mujoco_library()
+    target = library_path()
+    if target.exists() and not force:
+        return target
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    command = [
+        *cc,
+        *CFLAGS,
+        f"-I{include}",
+        str(SOURCE),
+        "-o",
+        str(tmp),
+        str(lib),
+        f"-Wl,-rpath,{lib.parent}",
+        "-lm",
+    ]
+    try:
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
+        if result.returncode != 0:
+            output = (result.stderr or result.stdout).strip()
+            raise NativeUnavailableError(
+                f"compiling {SOURCE.name} failed ({shlex.join(command)}):\n{output}"
+            )
+        os.chmod(tmp, 0o755)
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise NativeUnavailableError(f"cannot build {target}: {exc}") from exc
+    finally:
+        tmp.unlink(missing_ok=True)
+    return target
+
+
+def _open(path: Path) -> ctypes.CDLL:
+    lib = ctypes.CDLL(str(path))
+    lib.hydroarm_passive.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    lib.hydroarm_passive.restype = None
+    lib.hydroarm_active.argtypes = [ctypes.c_void_p]
+    lib.hydroarm_active.restype = ctypes.c_int
+    return lib
+
+
+def load() -> ctypes.CDLL | None:
+    """The loaded library (built if needed), or None with one warning per process.
+
+    Returns None without a warning if ``HYDROARM_NATIVE=0``.
+    """
+    with _lock:
+        if not _state["tried"]:
+            _state["tried"] = True
+            if os.environ.get("HYDROARM_NATIVE", "").strip() == "0":
+                _state["reason"] = "disabled by HYDROARM_NATIVE=0"
+                _state["warned"] = True
+            else:
+                try:
+                    _state["lib"] = _open(build())
+                except (NativeUnavailableError, OSError, AttributeError) as exc:
+                    _state["reason"] = str(exc)
+        if _state["lib"] is None and not _state["warned"]:
+            _state["warned"] = True
+            warnings.warn(
+                "hydroarm: native hydrodynamics callback unavailable, using the (slow) "
+                f"Python one: {_state['reason']}",
+                NativeFallbackWarning,
+                stacklevel=2,
+            )
+        return _state["lib"]  # type: ignore[return-value]
+
+
+def available() -> bool:
+    """Whether the native callback can be used (builds and loads it on first call)."""
+    return load() is not None
+
+
+def unavailable_reason() -> str | None:
+    """Why the native callback is unavailable, or None if it is (after :func:`load`)."""
+    load()
+    return _state["reason"]  # type: ignore[return-value]
+
+
+def callback() -> ctypes._CFuncPtr:
+    """The C passive callback, as a ctypes function pointer for ``mujoco.set_mjcb_passive``.
+
+    Raises:
+        NativeUnavailableError: the library cannot be built or loaded.
+    """
+    lib = load()
+    if lib is None:
+        raise NativeUnavailableError(
+            f"native hydrodynamics callback unavailable: {_state['reason']}"
+        )
+    return lib.hydroarm_passive
+
+
+def is_active(model: mujoco.MjModel) -> bool:
+    """Whether the C callback acts on ``model`` (a valid ``hydroarm_hydro``, mode ≠ none).
+
+    Raises:
+        NativeUnavailableError: the library cannot be built or loaded.
+    """
+    callback()
+    lib = _state["lib"]
+    return lib.hydroarm_active(model._address) == 0  # type: ignore[union-attr]
+
+
+def main() -> int:
+    """Build the library and print its path; on failure print the reason, return 1."""
+    try:
+        path = build(force="--force" in sys.argv[1:])
+    except NativeUnavailableError as exc:
+        print(f"hydroarm.native: {exc}", file=sys.stderr)
+        return 1
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,220 @@
+// Native hydrodynamic passive forces of the hydroarm plant.
+//
+// A C translation of hydroarm.plant.passive_python, the readable reference: the two
+// must agree to rounding. Installed process-wide with mujoco.set_mjcb_passive (a ctypes
+// function pointer), it runs for every model and mjData in the process and does nothing
+// for models without a valid `hydroarm_hydro` numeric or in mode 0 (none).
+//
+// Every parameter is read from the model at each call (the numeric, opt.wind,
+// opt.gravity), scratch memory comes from the mjData stack, and there is no mutable
+// global state: models with different parameters and mujoco.rollout threads are safe.
+//
+// Layout of the numeric (see hydroarm.plant.NUMERIC_LAYOUT):
+//   header: version (1), mode (0 none, 1 paper, 2 mujoco), density, nlinks
+//   per link (19): body id, cob site id, geom id, added mass (6, diagonal: x y z then
+//   rx ry rz), D_S (3), D_D (3), D_L (3), volume.
+
+#include <math.h>
+#include <stddef.h>
+
+#include <mujoco/mujoco.h>
+
+#if defined(_WIN32)
+#define HYDROARM_API __declspec(dllexport)
+#else
+#define HYDROARM_API __attribute__((visibility("default")))
+#endif
+
+#define HYDRO_HEADER 4
+#define HYDRO_STRIDE 19
+#define HYDRO_VERSION 1.0
+#define HYDRO_MODE_PAPER 1.0
+
+static const char kNumericName[] = "hydroarm_hydro";
+
+// res = R^T x for R a row-major 3x3 rotation (frame to world).
+static void rot_t_vec(mjtNum res[3], const mjtNum R[9], const mjtNum x[3]) {
+  for (int i = 0; i < 3; i++) {
+    res[i] = R[i] * x[0] + R[3 + i] * x[1] + R[6 + i] * x[2];
+  }
+}
+
+static void cross3(mjtNum res[3], const mjtNum a[3], const mjtNum b[3]) {
+  res[0] = a[1] * b[2] - a[2] * b[1];
+  res[1] = a[2] * b[0] - a[0] * b[2];
+  res[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+// res (3 x nv) = R^T J for J a world-frame 3 x nv Jacobian.
+static void rot_t_jac(mjtNum* res, const mjtNum R[9], const mjtNum* J, int nv) {
+  for (int i = 0; i < 3; i++) {
+    for (int k = 0; k < nv; k++) {
+      res[i * nv + k] = R[i] * J[k] + R[3 + i] * J[nv + k] + R[6 + i] * J[2 * nv + k];
+    }
+  }
+}
+
+// res (3) = J (3 x nv) x (nv).
+static void jac_vec(mjtNum res[3], const mjtNum* J, const mjtNum* x, int nv) {
+  for (int i = 0; i < 3; i++) {
+    mjtNum s = 0;
+    for (int k = 0; k < nv; k++) {
+      s += J[i * nv + k] * x[k];
+    }
+    res[i] = s;
+  }
+}
+
+// res (nv) += J^T (3 x nv) f (3).
+static void add_jac_t_vec(mjtNum* res, const mjtNum* J, const mjtNum f[3], int nv) {
+  for (int k = 0; k < nv; k++) {
+    res[k] += J[k] * f[0] + J[nv + k] * f[1] + J[2 * nv + k] * f[2];
+  }
+}
+
+// The numeric's data if it is a valid, active hydroarm record, else NULL.
+static const mjtNum* hydro_record(const mjModel* m, int* nlinks) {
+  int id = mj_name2id(m, mjOBJ_NUMERIC, kNumericName);
+  if (id < 0) {
+    return NULL;
+  }
+  const mjtNum* h = m->numeric_data + m->numeric_adr[id];
+  int size = m->numeric_size[id];
+  if (size < HYDRO_HEADER || h[0] != HYDRO_VERSION || h[1] == 0.0) {
+    return NULL;
+  }
+  mjtNum n = h[3];
+  if (!(n >= 0.0) || n != floor(n) || HYDRO_HEADER + n * HYDRO_STRIDE > size) {
+    return NULL;
+  }
+  for (int i = 0; i < (int)n; i++) {
+    const mjtNum* rec = h + HYDRO_HEADER + i * HYDRO_STRIDE;
+    if (!(rec[0] >= 0 && rec[0] < m->nbody && rec[1] >= 0 && rec[1] < m->nsite &&
+          rec[2] >= 0 && rec[2] < m->ngeom)) {
+      return NULL;
+    }
+  }
+  *nlinks = (int)n;
+  return h;
+}
+
+// 0 if the model carries an active, well-formed hydroarm numeric; -1 otherwise
+// (absent, mode none, wrong version, bad size or out-of-range ids).
+HYDROARM_API int hydroarm_active(const mjModel* m) {
+  int nlinks = 0;
+  return hydro_record(m, &nlinks) ? 0 : -1;
+}
+
+// The passive callback: see hydroarm.plant.passive_python for the reference.
+HYDROARM_API void hydroarm_passive(const mjModel* m, mjData* d) {
+  int nlinks = 0;
+  const mjtNum* h = hydro_record(m, &nlinks);
+  if (!h) {
+    return;
+  }
+  const int paper = h[1] == HYDRO_MODE_PAPER;
+  const mjtNum density = h[2];
+  const int nv = m->nv;
+  const mjtNum* qvel = d->qvel;
+
+  mj_markStack(d);
+  mjtNum* jacp = mj_stackAllocNum(d, 3 * nv);
+  mjtNum* jacr = mj_stackAllocNum(d, 3 * nv);
+  mjtNum* jdp = mj_stackAllocNum(d, 3 * nv);
+  mjtNum* jdr = mj_stackAllocNum(d, 3 * nv);
+  mjtNum* jl = mj_stackAllocNum(d, 3 * nv);
+  mjtNum* jr = mj_stackAllocNum(d, 3 * nv);
+  mjtNum* qfrc = mj_stackAllocNum(d, nv);
+  for (int k = 0; k < nv; k++) {
+    qfrc[k] = 0;
+  }
+
+  for (int i = 0; i < nlinks; i++) {
+    const mjtNum* rec = h + HYDRO_HEADER + i * HYDRO_STRIDE;
+    const int body = (int)rec[0], site = (int)rec[1], geom = (int)rec[2];
+    const mjtNum* a = rec + 3;    // added mass (6)
+    const mjtNum* ds = rec + 9;   // skin friction (3)
+    const mjtNum* dd = rec + 12;  // drag (3)
+    const mjtNum* dl = rec + 15;  // lift (3)
+    const mjtNum volume = rec[18];
+
+    const mjtNum* pos = paper ? d->site_xpos + 3 * site : d->geom_xpos + 3 * geom;
+    const mjtNum* R = paper ? d->site_xmat + 9 * site : d->geom_xmat + 9 * geom;
+
+    mj_jac(m, d, jacp, jacr, pos, body);
+    mj_jacDot(m, d, jdp, jdr, pos, body);
+    rot_t_jac(jl, R, jacp, nv);
+    rot_t_jac(jr, R, jacr, nv);
+
+    // link-frame velocities, relative velocity u and the q̈ = 0 accelerations
+    mjtNum v[3], w[3], wind[3], u[3], tmp[3], acc[3], alpha[3];
+    jac_vec(v, jl, qvel, nv);
+    jac_vec(w, jr, qvel, nv);
+    rot_t_vec(wind, R, m->opt.wind);
+    for (int k = 0; k < 3; k++) {
+      u[k] = v[k] - wind[k];
+    }
+    jac_vec(tmp, jdp, qvel, nv);
+    rot_t_vec(acc, R, tmp);
+    jac_vec(tmp, jdr, qvel, nv);
+    rot_t_vec(alpha, R, tmp);
+
+    // added mass into the inertia: M += jl^T A_v jl + jr^T A_w jr on M's sparsity
+    for (int row = 0; row < nv; row++) {
+      const int adr = m->M_rowadr[row], nnz = m->M_rownnz[row];
+      for (int e = 0; e < nnz; e++) {
+        const int col = m->M_colind[adr + e];
+        mjtNum s = 0;
+        for (int k = 0; k < 3; k++) {
+          s += jl[k * nv + row] * (a[k] * jl[k * nv + col]);
+        }
+        for (int k = 0; k < 3; k++) {
+          s += jr[k * nv + row] * (a[3 + k] * jr[k * nv + col]);
+        }
+        d->M[adr + e] += s;
+      }
+    }
+
+    // acceleration bias of added mass: -A_v (acc - w x u), -A_w alpha
+    mjtNum wxu[3], force[3], torque[3];
+    cross3(wxu, w, u);
+    for (int k = 0; k < 3; k++) {
+      force[k] = -a[k] * (acc[k] - wxu[k]);
+      torque[k] = -a[3 + k] * alpha[k];
+    }
+
+    if (paper) {
+      // velocity products (Munk moment included), skin friction, drag and lift
+      mjtNum p[3], hw[3], wxp[3], wxh[3], uxp[3];
+      for (int k = 0; k < 3; k++) {
+        p[k] = a[k] * u[k];
+        hw[k] = a[3 + k] * w[k];
+      }
+      cross3(wxp, w, p);
+      cross3(wxh, w, hw);
+      cross3(uxp, u, p);
+      for (int k = 0; k < 3; k++) {
+        mjtNum damping = -(ds[k] * u[k] + (dd[k] + dl[k]) * fabs(u[k]) * u[k]);
+        force[k] = force[k] - wxp[k] + damping;
+        torque[k] = torque[k] + (-wxh[k] - uxp[k]);
+      }
+    }
+    add_jac_t_vec(qfrc, jl, force, nv);
+    add_jac_t_vec(qfrc, jr, torque, nv);
+
+    // buoyancy -rho V g at the centre of buoyancy, world frame
+    const mjtNum* cob = d->site_xpos + 3 * site;
+    mj_jac(m, d, jacp, NULL, cob, body);
+    mjtNum buoy[3];
+    for (int k = 0; k < 3; k++) {
+      buoy[k] = -density * volume * m->opt.gravity[k];
+    }
+    add_jac_t_vec(qfrc, jacp, buoy, nv);
+  }
+
+  mj_factorM(m, d);
+  for (int k = 0; k < nv; k++) {
+    d->qfrc_passive[k] += qfrc[k];
+  }
+  mj_freeStack(d);
+}
