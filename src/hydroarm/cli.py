@@ -1,0 +1,99 @@
+"""The ``hydroarm`` command: parse, call, print. The work is done elsewhere."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from tqdm import tqdm
+
+#: Exit status for a user mistake (bad arguments, bad task file, unreachable point).
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """A mistake in what the user asked for; printed without a traceback."""
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from hydroarm import validation
+
+    fns = validation.checks(seed=args.seed, samples=args.samples)
+    width = 66
+    print(f"{'check':<{width}} {'error':>10} {'tolerance':>10} {'unit':>9}  result")
+    failures = 0
+    for fn in fns:
+        res = fn()
+        failures += not res.passed
+        verdict = "PASS" if res.passed else "FAIL"
+        print(
+            f"{res.name:<{width}} {res.error:>10.2e} {res.tolerance:>10.0e} "
+            f"{res.unit:>9}  {verdict}",
+            flush=True,
+        )
+    print(f"{len(fns) - failures} passed, {failures} failed")
+    return 1 if failures else 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from hydroarm import compare, plant, plots
+
+    modes = plant.MODES
+    steps = int(round(args.duration / args.timestep))
+    with tqdm(
+        total=steps * (1 + len(modes)), desc="compare", unit="step", disable=args.quiet
+    ) as bar:
+        comp = compare.run_comparison(
+            duration=args.duration, timestep=args.timestep, progress=bar.update
+        )
+    print("max |q_plant - q_analytic| [rad] up to time t, analytic model with hydrodynamics")
+    print(f"{'t [s]':>6} " + " ".join(f"{m:>12}" for m in modes))
+    stride = max(1, int(round(1.0 / (comp.time[1] - comp.time[0]))))
+    for k in range(0, len(comp.time), stride):
+        row = " ".join(f"{comp.divergence(m)[: k + 1].max():>12.3e}" for m in modes)
+        print(f"{comp.time[k]:>6.1f} {row}")
+    out = Path(args.out)
+    plots.plot_comparison(comp, out)
+    print(f"wrote {out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``hydroarm`` command."""
+    parser = argparse.ArgumentParser(
+        prog="hydroarm", description="MuJoCo simulation sandbox for underwater manipulators."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("check", help="cross-validate the analytic model and the MuJoCo plant")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random states (0)")
+    p.add_argument("--samples", type=int, default=20, help="random states per check (20)")
+    p.set_defaults(func=_cmd_check)
+
+    p = sub.add_parser("compare", help="open-loop analytic model vs plant in each mode")
+    p.add_argument("--out", default="videos/compare.png", help="plot file (PNG)")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (10)")
+    p.add_argument("--timestep", type=float, default=0.001, help="step [s] (0.001)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_compare)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except UsageError as exc:
+        print(f"hydroarm: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("hydroarm: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

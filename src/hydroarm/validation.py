@@ -1,0 +1,236 @@
+"""Cross-validation of the analytic model against the MuJoCo plant (``hydroarm check``).
+
+Each check compares two independently computed quantities: the D-H product
+against the paper's closed form, the analytic Newton–Euler model against MuJoCo's
+own inverse dynamics and inertia, the analytic forward dynamics against the plant's
+acceleration, the holding torques against MuJoCo's force balance, and the plant's
+energy against conservation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from hydroarm import kinematics, plant
+from hydroarm.dynamics import AnalyticModel
+from hydroarm.params import ArmParams, CylinderCoefficients, Water, current_from_angles
+
+
+@dataclasses.dataclass(frozen=True)
+class CheckResult:
+    """One row of the cross-validation table.
+
+    Attributes:
+        name: what is compared.
+        error: the measured error (the largest over the samples).
+        tolerance: the error it must stay below.
+        unit: unit or kind of ``error`` ("rad", "m", "relative").
+    """
+
+    name: str
+    error: float
+    tolerance: float
+    unit: str
+
+    @property
+    def passed(self) -> bool:
+        """True when the error is finite and below the tolerance."""
+        return bool(np.isfinite(self.error) and self.error < self.tolerance)
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    scale = max(float(np.max(np.abs(b))), 1e-12)
+    return float(np.max(np.abs(a - b)) / scale)
+
+
+def _random_state(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    q = rng.uniform(-np.pi, np.pi, 3)
+    qd = rng.uniform(-2.0, 2.0, 3)
+    third = rng.uniform(-5.0, 5.0, 3)
+    return q, qd, third
+
+
+def check_forward_kinematics(arm: ArmParams, rng: np.random.Generator, n: int) -> CheckResult:
+    """D-H product (2.1) against the closed form (2.2)."""
+    L1, L2, L3 = arm.lengths
+    err = 0.0
+    for _ in range(n):
+        q = rng.uniform(-np.pi, np.pi, 3)
+        r = L1 + L2 * np.cos(q[1]) + L3 * np.cos(q[1] + q[2])
+        closed = np.array(
+            [
+                np.cos(q[0]) * r,
+                np.sin(q[0]) * r,
+                arm.d1 + L2 * np.sin(q[1]) + L3 * np.sin(q[1] + q[2]),
+            ]
+        )
+        err = max(err, float(np.max(np.abs(kinematics.forward(arm, q) - closed))))
+    return CheckResult("forward kinematics: D-H product vs (2.2)", err, 1e-12, "m")
+
+
+def check_inverse_kinematics(arm: ArmParams, rng: np.random.Generator, n: int) -> CheckResult:
+    """inverse∘forward round trip, both elbows, over the workspace."""
+    L1, L2, L3 = arm.lengths
+    err = 0.0
+    for _ in range(n):
+        for elbow, sign in (("up", -1.0), ("down", 1.0)):
+            # the closed form returns the branch with link 1 pointing at the target,
+            # that is a positive horizontal reach L1 + L2 cos θ2 + L3 cos(θ2 + θ3)
+            while True:
+                q = rng.uniform([-np.pi, -np.pi, 0.05], [np.pi, np.pi, np.pi - 0.05])
+                q[2] *= sign
+                if L1 + L2 * np.cos(q[1]) + L3 * np.cos(q[1] + q[2]) > 1e-3:
+                    break
+            back = kinematics.inverse(arm, kinematics.forward(arm, q), elbow=elbow)
+            err = max(err, float(np.max(np.abs(np.angle(np.exp(1j * (back - q)))))))
+    return CheckResult(
+        "inverse kinematics: inverse(forward(q)) - q, both elbows", err, 1e-10, "rad"
+    )
+
+
+def check_line_endpoints(arm: ArmParams) -> CheckResult:
+    """The paper's line endpoints are reachable and 0.52 m apart."""
+    a, b = np.array([0.2, 0.6, 0.5]), np.array([0.5, 0.3, 0.2])
+    err = 0.0
+    for p in (a, b):
+        q = kinematics.inverse(arm, p)
+        err = max(err, float(np.linalg.norm(kinematics.forward(arm, q) - p)))
+    length_err = abs(float(np.linalg.norm(b - a)) - 0.52)
+    return CheckResult(
+        "paper line: endpoints reached, |length - 0.52 m|", max(err, length_err), 5e-3, "m"
+    )
+
+
+def check_inverse_dynamics_rigid(arm: ArmParams, rng: np.random.Generator, n: int) -> CheckResult:
+    """Analytic inverse dynamics against mj_inverse, mode ``none``."""
+    model = plant.build_model(arm, Water.air(), mode="none")
+    data = mujoco.MjData(model)
+    analytic = AnalyticModel(arm, Water.air())
+    err = 0.0
+    for _ in range(n):
+        q, qd, qdd = _random_state(rng)
+        data.qpos[:], data.qvel[:], data.qacc[:] = q, qd, qdd
+        mujoco.mj_inverse(model, data)
+        err = max(err, _rel(analytic.inverse_dynamics(q, qd, qdd), data.qfrc_inverse))
+    what = ", 10 kg payload" if arm.payload is not None else ""
+    return CheckResult(f"inverse dynamics vs mj_inverse (mode none{what})", err, 1e-9, "relative")
+
+
+def check_mass_matrix(
+    arm: ArmParams, water: Water, rng: np.random.Generator, n: int
+) -> CheckResult:
+    """Analytic M(q) (rigid + added) against the plant's joint-space inertia."""
+    model = plant.build_model(arm, water, mode="paper")
+    data = mujoco.MjData(model)
+    analytic = AnalyticModel(arm, water)
+    err = 0.0
+    for _ in range(n):
+        q, qd, _ = _random_state(rng)
+        plant.set_state(model, data, q, qd)
+        err = max(err, _rel(analytic.mass_matrix(q), plant.joint_inertia(model, data)))
+    return CheckResult(
+        "mass matrix with added mass vs plant inertia (mode paper)", err, 1e-9, "relative"
+    )
+
+
+def check_forward_dynamics(arm: ArmParams, rng: np.random.Generator, n: int) -> CheckResult:
+    """Analytic forward dynamics against the plant's qacc, mode ``paper``, with currents."""
+    err = 0.0
+    for k in range(n):
+        water = Water(
+            current=current_from_angles(
+                rng.uniform(0.0, 1.0),
+                sideslip=rng.uniform(-np.pi, np.pi),
+                attack=rng.uniform(-0.5, 0.5) * np.pi,
+            )
+        )
+        if k == 0:
+            water = Water()
+        model = plant.build_model(arm, water, mode="paper")
+        data = mujoco.MjData(model)
+        analytic = AnalyticModel(arm, water)
+        q, qd, tau = _random_state(rng)
+        data.ctrl[:] = tau
+        plant.set_state(model, data, q, qd)
+        err = max(err, _rel(analytic.forward_dynamics(q, qd, tau), data.qacc))
+    return CheckResult(
+        "forward dynamics vs plant qacc (mode paper, currents)", err, 1e-8, "relative"
+    )
+
+
+def check_holding_torque(
+    arm: ArmParams, water: Water, rng: np.random.Generator, n: int
+) -> CheckResult:
+    """g(q) against the torque MuJoCo needs for qacc = 0 at rest (weight + buoyancy)."""
+    model = plant.build_model(arm, water, mode="paper")
+    data = mujoco.MjData(model)
+    analytic = AnalyticModel(arm, water)
+    err = 0.0
+    for _ in range(n):
+        q, _, _ = _random_state(rng)
+        plant.set_state(model, data, q, np.zeros(3))
+        hold = data.qfrc_bias - data.qfrc_passive
+        err = max(err, _rel(analytic.restoring(q), hold))
+    return CheckResult(
+        "holding torque g(q) vs plant force balance (mode paper)", err, 1e-9, "relative"
+    )
+
+
+def check_energy(arm: ArmParams, *, seconds: float = 2.0) -> CheckResult:
+    """Free motion, no damping, still water: drift of kinetic + potential energy."""
+    arm = arm.with_coefficients(CylinderCoefficients().undamped())
+    water = Water()
+    model = plant.build_model(arm, water, mode="paper")
+    data = mujoco.MjData(model)
+    analytic = AnalyticModel(arm, water)
+    q0 = np.array([0.3, 0.2, -0.8])
+    plant.set_state(model, data, q0, np.array([0.5, -1.0, 1.5]))
+
+    def energy() -> float:
+        qd = data.qvel.copy()
+        kinetic = 0.5 * qd @ plant.joint_inertia(model, data) @ qd
+        return float(kinetic + analytic.potential_energy(data.qpos.copy()))
+
+    e0 = energy()
+    drift = 0.0
+    for _ in range(int(round(seconds / model.opt.timestep))):
+        mujoco.mj_step(model, data)
+        mujoco.mj_forward(model, data)
+        drift = max(drift, abs(energy() - e0))
+    scale = max(abs(e0), 0.5 * float(data.qvel @ data.qvel))
+    return CheckResult(
+        f"energy drift, {seconds:g} s undamped free motion (mode paper)",
+        drift / scale,
+        1e-6,
+        "relative",
+    )
+
+
+CheckFn = Callable[[], CheckResult]
+
+
+def checks(arm: ArmParams | None = None, *, seed: int = 0, samples: int = 20) -> list[CheckFn]:
+    """The checks of ``hydroarm check``, as callables in the order they are printed."""
+    arm = ArmParams.paper() if arm is None else arm
+    rng = np.random.default_rng(seed)
+    water = Water()
+    return [
+        lambda: check_forward_kinematics(arm, rng, samples * 10),
+        lambda: check_inverse_kinematics(arm, rng, samples * 10),
+        lambda: check_line_endpoints(arm),
+        lambda: check_inverse_dynamics_rigid(arm, rng, samples),
+        lambda: check_inverse_dynamics_rigid(ArmParams.paper(payload=10.0), rng, samples),
+        lambda: check_mass_matrix(arm, water, rng, samples),
+        lambda: check_forward_dynamics(arm, rng, samples),
+        lambda: check_holding_torque(arm, water, rng, samples),
+        check_energy_fn(arm),
+    ]
+
+
+def check_energy_fn(arm: ArmParams) -> CheckFn:
+    """The energy check bound to ``arm``."""
+    return lambda: check_energy(arm)
