@@ -1,0 +1,240 @@
+"""The joint actuators of the paper's §4.1: response delay, efficiency, saturation.
+
+The paper gives, for three identical actuators, "the response delay time is 200 ms,
+efficiency is 95%, and saturation limits of the actuators are ±5 Nm", and a controller
+update rate of 100 ms. Our reading:
+
+* **Saturation** ±5 N·m is on the motor side. A motor behind a gear of ratio N and
+  efficiency η gives the joint the torque τ_joint = η·N·τ_motor, so the joint-side
+  limit is ±η·N·5 N·m.
+* **Gear ratio**, which the paper does not give. The static joint torques the arm needs
+  under water, g(q) of :meth:`hydroarm.dynamics.AnalyticModel.restoring` with the
+  paper's masses and volumes (the links are 2.79 kg heavier than the water they
+  displace, the 10 kg payload has no buoyancy), are at most, over the whole joint
+  space, 21.9 / 5.5 N·m at joints 2 / 3 without payload and 100.4 / 44.7 N·m with the
+  10 kg payload (joint 1, about the vertical, needs none). Along the paper's line
+  (elbow up) they are at most 11.5 / 5.5 N·m, and 63.2 / 44.7 N·m with the payload.
+  A direct drive (N = 1, 4.75 N·m) could not even hold the unloaded arm; N = 21.1 is
+  the least that holds the loaded arm anywhere. The default N = 100 gives 475 N·m,
+  4.7 times the worst static load, and puts the motor torques of the loaded arm
+  tracking the line below 0.7 N·m, in line with the paper's remark that the actuator
+  torques do not exceed ±1 N·m after the initial transient.
+* **Response delay**, by default ``delay_model="lag"``: a first-order lag with time
+  constant ``delay`` (the response reaches 63 % of a step after 200 ms), what an
+  electric motor with its current loop and gear behaves like. ``"transport"`` reads
+  it as pure dead time instead: the command reaches the joint ``delay`` seconds
+  later, unchanged; that delay must be a whole number of control periods.
+
+Two pieces carry this out:
+
+* :func:`configure_spec` writes the lag, gain and saturation into the three
+  ``<motor>`` actuators of the MuJoCo scene, so MuJoCo integrates the lag with the rest
+  of the state: ``data.ctrl`` is the motor torque command [N·m] and
+  ``data.actuator_force`` the joint torque [N·m].
+* :class:`ActuatorDriver` turns the controller's desired joint torque into that motor
+  command: division by the gear ratio, clipping to the saturation and, for the
+  transport model, the dead time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from hydroarm._checks import vector
+from hydroarm.params import ParameterError
+from hydroarm.plant import JOINT_NAMES
+
+DelayModel = Literal["lag", "transport"]
+DELAY_MODELS: tuple[str, ...] = ("lag", "transport")
+
+#: Default gear ratio (joint speed : motor speed = 1 : 100); see the module docstring.
+DEFAULT_GEAR_RATIO = 100.0
+
+
+def _steps(name: str, value: float, period: float, period_name: str) -> int:
+    """value/period as an integer, or a ParameterError naming both."""
+    n = value / period
+    k = round(n)
+    if abs(n - k) > 1e-9 * max(1.0, n):
+        raise ParameterError(
+            f"{name} = {value!r} s must be a whole multiple of {period_name} = {period!r} s"
+        )
+    return int(k)
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    """Characteristics shared by the three joint actuators (paper §4.1).
+
+    Attributes:
+        delay: response delay [s], ≥ 0: the lag's time constant, or the dead time.
+        delay_model: "lag" (first-order lag, time constant ``delay``) or "transport"
+            (pure dead time of ``delay``, a multiple of ``control_period``).
+        efficiency: gear efficiency η, 0 < η ≤ 1.
+        saturation: motor torque limit [N·m] (motor side), > 0.
+        gear_ratio: gear ratio N, > 0; joint torque = η·N·motor torque.
+        control_period: time between two commands [s], > 0.
+    """
+
+    delay: float = 0.2
+    delay_model: DelayModel = "lag"
+    efficiency: float = 0.95
+    saturation: float = 5.0
+    gear_ratio: float = DEFAULT_GEAR_RATIO
+    control_period: float = 0.1
+
+    def __post_init__(self) -> None:
+        def finite(name: str) -> float:
+            value = getattr(self, name)
+            try:
+                value = float(value)
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(f"{name} must be a number, got {value!r}") from exc
+            if not math.isfinite(value):
+                raise ParameterError(f"{name} must be finite, got {value!r}")
+            object.__setattr__(self, name, value)
+            return value
+
+        if finite("delay") < 0.0:
+            raise ParameterError(f"delay must be >= 0 s, got {self.delay!r}")
+        if self.delay_model not in DELAY_MODELS:
+            raise ParameterError(
+                f"delay_model must be one of {DELAY_MODELS}, got {self.delay_model!r}"
+            )
+        eff = finite("efficiency")
+        if not 0.0 < eff <= 1.0:
+            raise ParameterError(f"efficiency must be in (0, 1], got {eff!r}")
+        for name in ("saturation", "gear_ratio", "control_period"):
+            if finite(name) <= 0.0:
+                raise ParameterError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        if self.delay_model == "transport":
+            _steps("delay", self.delay, self.control_period, "control_period")
+
+    @property
+    def gain(self) -> float:
+        """Joint torque per motor torque, η·N."""
+        return self.efficiency * self.gear_ratio
+
+    @property
+    def joint_torque_limit(self) -> np.ndarray:
+        """Largest joint torque the actuators can give, η·N·saturation, (3,) [N·m]."""
+        return np.full(3, self.gain * self.saturation)
+
+    @property
+    def delay_steps(self) -> int:
+        """Dead time in control periods (transport model; 0 for the lag)."""
+        if self.delay_model != "transport":
+            return 0
+        return _steps("delay", self.delay, self.control_period, "control_period")
+
+
+def configure_spec(spec: mujoco.MjSpec, params: ActuatorParams) -> mujoco.MjSpec:
+    """Rewrite the motors joint1..joint3 of a :func:`hydroarm.plant.build_spec` spec.
+
+    Each becomes: transmission gear 1 on its joint; gain η·N (so
+    ``data.actuator_force`` is the joint torque [N·m]); ``ctrlrange`` ±saturation with
+    ``ctrllimited`` on (so ``data.ctrl`` is the motor torque [N·m], clamped by MuJoCo
+    too); and for the lag model with delay > 0 one activation with first-order
+    dynamics of time constant ``delay``, act' = (ctrl − act)/delay, force = η·N·act.
+    The lag uses MuJoCo's ``filter`` dynamics under the RK4 integrator (integrated
+    with the rest of the state, 4th order) and ``filterexact`` (exact for a control
+    held over the step) under the others. The transport model has no actuator
+    dynamics: its dead time is in :class:`ActuatorDriver`.
+
+    Args:
+        spec: the spec, edited in place.
+        params: actuator characteristics.
+
+    Returns:
+        The same spec, for chaining.
+    """
+    lag = params.delay_model == "lag" and params.delay > 0.0
+    rk4 = spec.option.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    for name in JOINT_NAMES:
+        act = spec.actuator(name)
+        if act is None:
+            raise ParameterError(f"spec has no actuator named {name!r}")
+        act.gear = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        gain = [0.0] * 10
+        gain[0] = params.gain
+        act.gainprm = gain
+        act.biastype = mujoco.mjtBias.mjBIAS_NONE
+        act.biasprm = [0.0] * 10
+        dyn = [0.0] * 10
+        if lag:
+            act.dyntype = mujoco.mjtDyn.mjDYN_FILTER if rk4 else mujoco.mjtDyn.mjDYN_FILTEREXACT
+            dyn[0] = params.delay
+        else:
+            act.dyntype = mujoco.mjtDyn.mjDYN_NONE
+        act.dynprm = dyn
+        act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = [-params.saturation, params.saturation]
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    return spec
+
+
+class ActuatorDriver:
+    """From desired joint torques to motor torque commands, once per control period.
+
+    ``command`` divides the desired joint torque by the gear ratio N (the controller
+    knows the gear but not the efficiency loss, which the plant applies) and clips it
+    to ±saturation. With the transport model it returns the command issued ``delay``
+    seconds (``delay_steps`` calls) earlier, zero before that; with the lag model it
+    returns the new command at once and MuJoCo applies the lag
+    (:func:`configure_spec`).
+
+    Args:
+        params: actuator characteristics.
+        compensate_efficiency: divide by η·N instead of N.
+    """
+
+    def __init__(self, params: ActuatorParams, *, compensate_efficiency: bool = False) -> None:
+        self.params = params
+        self._scale = params.gain if compensate_efficiency else params.gear_ratio
+        self._queue: deque[np.ndarray] = deque()
+        self._saturated = np.zeros(3, dtype=bool)
+        self._last = np.zeros(3)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget past commands: the dead-time line is filled with zeros."""
+        self._queue = deque(np.zeros(3) for _ in range(self.params.delay_steps))
+        self._saturated = np.zeros(3, dtype=bool)
+        self._last = np.zeros(3)
+
+    def command(self, joint_torque_desired: np.ndarray) -> np.ndarray:
+        """The motor command (3,) [N·m] for ``data.ctrl``.
+
+        Args:
+            joint_torque_desired: desired joint torques (3,) [N·m].
+
+        Returns:
+            Motor torques (3,) [N·m], within ±saturation.
+        """
+        tau = vector("joint_torque_desired", joint_torque_desired, 3)
+        motor = tau / self._scale
+        sat = self.params.saturation
+        self._saturated = np.abs(motor) > sat
+        self._last = np.clip(motor, -sat, sat)
+        if not self._queue:
+            return self._last.copy()
+        self._queue.append(self._last.copy())
+        return self._queue.popleft()
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """Which joints' last new command (3,) bool was clipped to the saturation."""
+        return self._saturated.copy()
+
+    @property
+    def last_command(self) -> np.ndarray:
+        """The last new (clipped, not yet delayed) motor command (3,) [N·m]."""
+        return self._last.copy()
