@@ -33,7 +33,7 @@ import dataclasses
 import math
 import os
 import weakref
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Literal
 
@@ -199,6 +199,7 @@ def build_model(
     integrator: str = "RK4",
     gravity: float = GRAVITY,
     backend: Backend = "auto",
+    edit_spec: Sequence[Callable[[mujoco.MjSpec], None]] = (),
 ) -> mujoco.MjModel:
     """Compile the plant for ``arm`` in ``water`` and install the passive callback.
 
@@ -211,6 +212,8 @@ def build_model(
             analytic model's RK4 integrate the same equations the same way.
         gravity: gravitational acceleration [m/s²].
         backend: which passive callback to install, see :func:`install_callback`.
+        edit_spec: functions applied in order to the ``MjSpec`` before compiling
+            (the actuator model's transmission and lag, path markers for video).
 
     Returns:
         The compiled model, hydrodynamic parameters stored in its ``hydroarm_hydro``
@@ -221,6 +224,8 @@ def build_model(
     spec = build_spec(
         arm, water, mode=mode, timestep=timestep, integrator=integrator, gravity=gravity
     )
+    for edit in edit_spec:
+        edit(spec)
     with callback_suspended():
         model = spec.compile()
     write_hydro_numeric(
