@@ -5,7 +5,7 @@
 rounding). It is compiled on first use with the C compiler (``$CC``, else ``cc`` or
 ``gcc``) against the headers and ``libmujoco`` shipped in the installed ``mujoco`` wheel,
 into a cache folder keyed by a hash of the source, the compiler command and the mujoco
-version:
+version and library path:
 
 * ``$HYDROARM_NATIVE_CACHE`` if set;
 * else ``native/_build/`` next to the source, if writable;
@@ -103,7 +103,7 @@ def compiler() -> list[str]:
 def _build_key(cc: list[str]) -> str:
     digest = hashlib.sha256()
     digest.update(SOURCE.read_bytes())
-    digest.update(f"\0mujoco {mujoco.__version__}\0".encode())
+    digest.update(f"\0mujoco {mujoco.__version__} {mujoco_library()}\0".encode())
     digest.update(" ".join([*cc, *CFLAGS]).encode())
     digest.update(f"\0{sys.platform}".encode())
     return digest.hexdigest()[:16]
