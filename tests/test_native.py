@@ -325,3 +325,14 @@ def test_threaded_rollout_matches_sequential_stepping(c_callback: object) -> Non
     mujoco.set_mjcb_passive(None)
     bare, _ = rollout.rollout(models, threads, initial, control)
     assert np.max(np.abs(bare - sequential)) > 1e-3
+
+
+def test_cache_dir_falls_back_to_xdg(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("HYDROARM_NATIVE_CACHE", raising=False)
+    if native._writable(native.SOURCE.parent / "_build"):
+        assert native.cache_dir() == native.SOURCE.parent / "_build"
+    monkeypatch.setattr(native, "_writable", lambda folder: False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert native.cache_dir() == tmp_path / "hydroarm"
+    monkeypatch.setenv("HYDROARM_NATIVE_CACHE", str(tmp_path / "explicit"))
+    assert native.cache_dir() == tmp_path / "explicit"
