@@ -69,6 +69,9 @@
     <jointvel name="joint2_vel" joint="joint2"/>
     <jointvel name="joint3_vel" joint="joint3"/>
     <framepos name="tool_pos" objtype="site" objname="tool"/>
+    <actuatorfrc name="joint1_torque" actuator="joint1"/>
+    <actuatorfrc name="joint2_torque" actuator="joint2"/>
+    <actuatorfrc name="joint3_torque" actuator="joint3"/>
   </sensor>
 
   <keyframe>

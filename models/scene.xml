@@ -31,8 +31,8 @@
     <light name="sun" pos="0 0 3" dir="0 0 -1" directional="true" diffuse="0.6 0.65 0.7"/>
     <geom name="seabed" type="plane" size="3 3 0.1" pos="0 0 -0.2" material="seabed"
           contype="0" conaffinity="0"/>
-    <camera name="front" pos="1.9 1.5 0.9" xyaxes="-0.62 0.78 0 -0.2 -0.16 0.97"/>
-    <camera name="side" pos="0.35 2.2 0.35" xyaxes="-1 0 0 0 0 1"/>
+    <camera name="front" pos="1.45 1.25 0.85" xyaxes="-0.616 0.788 0 -0.299 -0.234 0.925"/>
+    <camera name="side" pos="0.35 1.9 0.45" xyaxes="-0.999 0.032 0 -0.003 -0.096 0.995"/>
     <camera name="top" pos="0.3 0.3 2.4" xyaxes="1 0 0 0 1 0"/>
   </worldbody>
 </mujoco>

@@ -51,3 +51,97 @@ def plot_comparison(comp: Comparison, path: str | os.PathLike[str]) -> None:
     ax.legend(fontsize=8)
     fig.suptitle("Open-loop: analytic model vs MuJoCo plant, same torque profile")
     save(fig, path)
+
+
+# --- closed-loop figures (the paper's Figs 3-11) ----------------------------------------
+
+_CTRL_STYLE = {"mrc": ("tab:blue", "MRC (proposed)"), "pid": ("tab:red", "PID")}
+
+
+def _style(name: str) -> tuple[str, str]:
+    return _CTRL_STYLE.get(name, ("tab:gray", name))
+
+
+def plot_joint_errors(episodes: dict, path: str | os.PathLike[str], *, title: str) -> None:
+    """Joint tracking errors q_d − q and observer errors q − q̂ (Figs 3, 6, 9)."""
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    for name, ep in episodes.items():
+        colour, label = _style(name)
+        err = ep.q_des - ep.q
+        obs = ep.q_true_control - ep.q_hat
+        for j in range(3):
+            axes[j, 0].plot(ep.time, err[:, j], color=colour, label=label)
+            axes[j, 1].plot(ep.control_time, obs[:, j], color=colour, marker=".", ms=3, label=label)
+    for j in range(3):
+        axes[j, 0].set_ylabel(f"θ{j + 1} error [rad]")
+        for ax in axes[j]:
+            ax.axhline(0.0, color="k", lw=0.5)
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_title("tracking error q_d − q")
+    axes[0, 1].set_title("observer error q − q̂ (at control instants)")
+    axes[2, 0].set_xlabel("time [s]")
+    axes[2, 1].set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    save(fig, path)
+
+
+def plot_task_errors(episodes: dict, path: str | os.PathLike[str], *, title: str) -> None:
+    """Task-space errors p_d − p in x, y, z (Figs 4, 7, 10)."""
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for name, ep in episodes.items():
+        colour, label = _style(name)
+        err = ep.p_des - ep.p
+        for j, axis in enumerate("xyz"):
+            axes[j].plot(ep.time, err[:, j], color=colour, label=label)
+            axes[j].set_ylabel(f"{axis} error [m]")
+    for ax in axes:
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title)
+    save(fig, path)
+
+
+def plot_path_3d(episodes: dict, path: str | os.PathLike[str], *, title: str) -> None:
+    """Desired and actual tool-tip paths in 3-D, base frame (Figs 5, 8, 11)."""
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    first = next(iter(episodes.values()))
+    ax.plot(*first.p_des.T, "k--", lw=2, label="desired")
+    for name, ep in episodes.items():
+        colour, label = _style(name)
+        ax.plot(*ep.p.T, color=colour, label=label)
+        ax.scatter(*ep.p[0], color=colour, marker="o", s=20)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(fontsize=8)
+    fig.suptitle(title)
+    save(fig, path)
+
+
+def plot_torques(
+    episodes: dict, path: str | os.PathLike[str], *, title: str, saturation: float
+) -> None:
+    """Motor torque commands (with the saturation limit) and applied joint torques."""
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    for name, ep in episodes.items():
+        colour, label = _style(name)
+        for j in range(3):
+            axes[j, 0].plot(ep.time, ep.motor[:, j], color=colour, label=label)
+            axes[j, 1].plot(ep.time, ep.torque[:, j], color=colour, label=label)
+    for j in range(3):
+        axes[j, 0].axhline(saturation, color="k", ls=":", lw=1)
+        axes[j, 0].axhline(-saturation, color="k", ls=":", lw=1)
+        axes[j, 0].set_ylabel(f"joint {j + 1}")
+        for ax in axes[j]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_title("motor torque command [N·m] (dotted: saturation)")
+    axes[0, 1].set_title("joint torque applied [N·m]")
+    axes[2, 0].set_xlabel("time [s]")
+    axes[2, 1].set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    save(fig, path)

@@ -1,0 +1,91 @@
+"""``ArmPhysics``: the MuJoCo plant as a dm_control ``Physics`` with named readouts.
+
+Every readout states its frame and unit. Joint quantities are ordered joint1..3.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+from mujoco import rollout
+
+from hydroarm import plant
+
+_STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+class ArmPhysics(dm_mujoco.Physics):
+    """The arm's physics with readouts in the base (world) frame.
+
+    ``step(nstep)`` advances the plant in one native call. When a recorder is set
+    (:meth:`start_recording`), it uses ``mujoco.rollout`` instead, which keeps every
+    intermediate state, and stores every ``record_every``-th one.
+    """
+
+    _record_every: int = 0
+    _records: list[np.ndarray] | None = None
+
+    def joint_angles(self) -> np.ndarray:
+        """Joint angles q (3,) [rad]."""
+        return self.named.data.qpos[list(plant.JOINT_NAMES)].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        """Joint velocities q̇ (3,) [rad/s]."""
+        return self.named.data.qvel[list(plant.JOINT_NAMES)].copy()
+
+    def tool_position(self) -> np.ndarray:
+        """Tool-tip position (3,) [m], base frame."""
+        return self.named.data.site_xpos["tool"].copy()
+
+    def joint_torques(self) -> np.ndarray:
+        """Torque each actuator applies to its joint (3,) [N·m] (after lag, gear, efficiency)."""
+        return self.named.data.actuator_force[list(plant.JOINT_NAMES)].copy()
+
+    def motor_commands(self) -> np.ndarray:
+        """Motor torque commands, the controls (3,) [N·m, motor side]."""
+        return self.data.ctrl.copy()
+
+    def current(self) -> np.ndarray:
+        """Water current velocity (3,) [m/s], base frame (``opt.wind``)."""
+        return self.model.opt.wind.copy()
+
+    # --- recording -------------------------------------------------------------------
+
+    def start_recording(self, every: int) -> None:
+        """Keep every ``every``-th plant step from now on (see :meth:`records`)."""
+        if every < 1:
+            raise ValueError(f"every must be >= 1, got {every}")
+        self._record_every = int(every)
+        self._records = []
+
+    def records(self) -> np.ndarray:
+        """Recorded rows (K, 1 + nq + nv + nsensordata): time, qpos, qvel, sensordata.
+
+        Row j holds the state at the start of a plant step and the sensor values
+        computed there, for every ``every``-th step since :meth:`start_recording`.
+        """
+        if not self._records:
+            return np.zeros((0, 1 + self.model.nq + self.model.nv + self.model.nsensordata))
+        return np.concatenate(self._records, axis=0)
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance ``nstep`` plant steps with the current controls, in one native call."""
+        if self._records is None:
+            super().step(nstep)
+            return
+        m, d = self.model.ptr, self.data.ptr
+        state0 = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
+        mujoco.mj_getState(m, d, state0, _STATE_SPEC)
+        control = np.tile(d.ctrl, (nstep, 1))
+        with self.check_invalid_state():
+            states, sensors = rollout.rollout(m, d, state0, control)
+        states, sensors = states[0], sensors[0]
+        mujoco.mj_setState(m, d, states[-1], _STATE_SPEC)
+        mujoco.mj_forward(m, d)
+        # rollout's sensordata row k is computed at the start of step k: pair it with
+        # the state before that step (full-physics rows: time, qpos, qvel, act, ...)
+        nq, nv = m.nq, m.nv
+        before = np.vstack([state0[None], states[:-1]])
+        rows = np.concatenate([before[:, : 1 + nq + nv], sensors], axis=1)
+        self._records.append(rows[:: self._record_every])
