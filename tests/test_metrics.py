@@ -73,6 +73,21 @@ def test_json_ready_and_t_cut_keyword() -> None:
     assert m["joint_ise_after_cut"] == pytest.approx(0.5)
 
 
+def test_units_cover_every_key_and_observer_time() -> None:
+    from hydroarm.metrics import UNITS
+
+    m = compute()
+    assert set(UNITS) == set(m)
+    assert UNITS["task_ise"] == "m^2 s" and UNITS["joint_rms"] == "rad"
+    # observer error sampled at its own times: 0.1 rad at t = 0, 2, 4 (hand value 0.1)
+    m = compute(observer_time=[0.0, 2.0, 4.0], observer_error=np.tile([0.1, 0, 0], (3, 1)))
+    assert m["observer_rms"] == pytest.approx(0.1) and m["observer_rms_after_cut"] == pytest.approx(
+        0.1
+    )
+    with pytest.raises(StateError, match="observer_error"):
+        compute(observer_time=[0.0, 2.0, 4.0])
+
+
 def test_input_checks() -> None:
     with pytest.raises(StateError, match="joint_error"):
         compute(joint_error=JE[:4])

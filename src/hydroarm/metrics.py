@@ -51,6 +51,15 @@ def _series(name: str, value: object, n: int) -> np.ndarray:
     return arr
 
 
+def _times(name: str, value: object) -> np.ndarray:
+    t = np.array(value, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise StateError(f"{name} must have shape (N,) with N >= 2, got {t.shape}")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0.0):
+        raise StateError(f"{name} must be finite and strictly increasing")
+    return t
+
+
 def _integral(t: np.ndarray, y: np.ndarray) -> float:
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
 
@@ -76,6 +85,7 @@ def episode_metrics(
     saturation: float | np.ndarray,
     *,
     t_cut: float = 2.0,
+    observer_time: np.ndarray | None = None,
 ) -> dict[str, float]:
     """Metrics of one episode; see the module docstring for definitions and units.
 
@@ -83,25 +93,24 @@ def episode_metrics(
         time: sample times (N,) [s], strictly increasing, N ≥ 2.
         joint_error: q_d − q (N, 3) [rad].
         task_error: p_d − p (N, 3) [m], base frame.
-        observer_error: q − q̂ (N, 3) [rad].
+        observer_error: q − q̂ (N, 3) [rad], or (M, 3) at ``observer_time``.
         joint_torque: joint torque applied (N, 3) [N·m].
         motor_command: motor torque command (N, 3) [N·m].
         saturation: motor torque limit [N·m], scalar or (3,), > 0.
-        t_cut: start of the "after cut" window [s]; at least two samples must lie at
-            or after it.
+        t_cut: start of the "after cut" window [s]; at least two samples (of
+            ``time`` and of ``observer_time``) must lie at or after it.
+        observer_time: sample times (M,) [s] of ``observer_error`` when the
+            observer is sampled at its own (control) rate; default ``time``.
 
     Returns:
         A dict of floats.
     """
-    t = np.array(time, dtype=float)
-    if t.ndim != 1 or t.size < 2:
-        raise StateError(f"time must have shape (N,) with N >= 2, got {t.shape}")
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0.0):
-        raise StateError("time must be finite and strictly increasing")
+    t = _times("time", time)
     n = t.size
+    to = t if observer_time is None else _times("observer_time", observer_time)
     je = _series("joint_error", joint_error, n)
     te = _series("task_error", task_error, n)
-    oe = _series("observer_error", observer_error, n)
+    oe = _series("observer_error", observer_error, to.size)
     tau = _series("joint_torque", joint_torque, n)
     cmd = _series("motor_command", motor_command, n)
     sat = np.array(saturation, dtype=float)
@@ -110,8 +119,8 @@ def episode_metrics(
     if sat.shape != (3,) or not np.all(np.isfinite(sat)) or np.any(sat <= 0.0):
         raise StateError(f"saturation must be > 0, scalar or (3,), got {saturation!r}")
     t_cut = float(t_cut)
-    after = t >= t_cut
-    if after.sum() < 2:
+    after, after_o = t >= t_cut, to >= t_cut
+    if after.sum() < 2 or after_o.sum() < 2:
         raise StateError(f"fewer than two samples at or after t_cut = {t_cut} s")
 
     out: dict[str, float] = {"duration": float(t[-1] - t[0]), "t_cut": t_cut}
@@ -121,11 +130,10 @@ def episode_metrics(
         cut = _error_metrics(prefix, t[after], norm[after])
         out.update({f"{k}_after_cut": v for k, v in cut.items()})
     span = out["duration"]
-    out["observer_rms"] = math.sqrt(_integral(t, on**2) / span)
+    out["observer_rms"] = math.sqrt(_integral(to, on**2) / float(to[-1] - to[0]))
     out["observer_max"] = float(on.max())
-    out["observer_rms_after_cut"] = math.sqrt(
-        _integral(t[after], on[after] ** 2) / float(t[after][-1] - t[after][0])
-    )
+    ta = to[after_o]
+    out["observer_rms_after_cut"] = math.sqrt(_integral(ta, on[after_o] ** 2) / (ta[-1] - ta[0]))
     out["torque_peak"] = float(np.abs(tau).max())
     out["torque_rms"] = math.sqrt(_integral(t, np.sum(tau**2, axis=1)) / span)
     out["motor_peak"] = float(np.abs(cmd).max())
@@ -136,6 +144,35 @@ def episode_metrics(
         out[f"saturated_fraction_{i + 1}"] = float(np.mean(at_limit[:, i]))
     return out
 
+
+def _units() -> dict[str, str]:
+    units = {"duration": "s", "t_cut": "s"}
+    for prefix, u in (("joint", "rad"), ("task", "m")):
+        for suffix in ("", "_after_cut"):
+            units[f"{prefix}_ise{suffix}"] = f"{u}^2 s"
+            units[f"{prefix}_iae{suffix}"] = f"{u} s"
+            units[f"{prefix}_rms{suffix}"] = u
+            units[f"{prefix}_max{suffix}"] = u
+    units.update(
+        {
+            "observer_rms": "rad",
+            "observer_max": "rad",
+            "observer_rms_after_cut": "rad",
+            "torque_peak": "N m",
+            "torque_rms": "N m",
+            "motor_peak": "N m",
+            "motor_rms": "N m",
+            "saturated_fraction": "1",
+            "saturated_fraction_1": "1",
+            "saturated_fraction_2": "1",
+            "saturated_fraction_3": "1",
+        }
+    )
+    return units
+
+
+#: Unit of every key :func:`episode_metrics` returns.
+UNITS: dict[str, str] = _units()
 
 #: Short alias of :func:`episode_metrics`.
 compute = episode_metrics
