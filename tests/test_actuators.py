@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hydroarm import hydro, plant
+from hydroarm import plant
 from hydroarm.actuators import ActuatorDriver, ActuatorParams, configure_spec
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.params import ArmParams, ParameterError, Water
@@ -15,16 +15,14 @@ from hydroarm.params import ArmParams, ParameterError, Water
 def compiled_plant(
     params: ActuatorParams, *, mode: str = "paper", integrator: str = "RK4"
 ) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    """plant.build_model with configure_spec applied to the spec before compiling."""
-    arm, water = ArmParams.paper(), Water()
-    spec = plant.build_spec(arm, water, mode=mode, integrator=integrator)  # type: ignore[arg-type]
-    configure_spec(spec, params)
-    with plant.callback_suspended():
-        model = spec.compile()
-    links = [hydro.LinkHydro.of(lk, water if mode != "none" else Water.air()) for lk in arm.links]
-    density = 0.0 if mode == "none" else water.density
-    plant.write_hydro_numeric(model, links, mode=mode, density=density)  # type: ignore[arg-type]
-    plant.install_callback()
+    """The plant with configure_spec applied to the spec before compiling."""
+    model = plant.build_model(
+        ArmParams.paper(),
+        Water(),
+        mode=mode,  # type: ignore[arg-type]
+        integrator=integrator,
+        edit_spec=[lambda spec: configure_spec(spec, params)],
+    )
     return model, mujoco.MjData(model)
 
 
