@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -60,6 +61,43 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from hydroarm import experiment, taskfile
+
+    exp = taskfile.load(args.task)
+    controllers = experiment.CONTROLLERS if args.controller == "both" else (args.controller,)
+    if args.video is not None and Path(args.video).suffix.lower() != ".mp4":
+        raise UsageError(f"--video must name an .mp4 file, got {args.video}")
+    env = exp.env
+    periods = int(round(env.duration / env.control_period)) * len(controllers)
+    frames = int(env.duration * 20) + 1 if args.video else 0
+    with tqdm(
+        total=periods + frames * len(controllers),
+        desc=Path(args.task).stem,
+        unit="step",
+        disable=args.quiet,
+    ) as bar:
+        results = experiment.run(
+            exp, controllers=controllers, out=args.out, video=args.video, progress=bar.update
+        )
+    keys = (
+        "joint_ise",
+        "task_rms",
+        "task_max",
+        "task_rms_after_cut",
+        "observer_rms",
+        "motor_peak",
+        "saturated_fraction",
+    )
+    print(f"{'controller':<10} " + " ".join(f"{k:>18}" for k in keys))
+    for name, res in results.items():
+        print(f"{name:<10} " + " ".join(f"{res.get(k, float('nan')):>18.4g}" for k in keys))
+    print(f"wrote {args.out}/metrics.json, trajectory.npz and figures")
+    if args.video:
+        print(f"wrote {args.video}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``hydroarm`` command."""
     parser = argparse.ArgumentParser(
@@ -78,16 +116,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timestep", type=float, default=0.001, help="step [s] (0.001)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("run", help="run a task file with one or both controllers")
+    p.add_argument("task", help="task file (TOML), e.g. tasks/line_disturbed.toml")
+    p.add_argument("--controller", choices=("mrc", "pid", "both"), default="both")
+    p.add_argument("--out", required=True, help="folder for metrics, trajectories, figures")
+    p.add_argument("--video", default=None, help="also render an MP4 here (headless)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_run)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
+    # headless rendering unless the user chose otherwise; must precede importing mujoco
+    os.environ.setdefault("MUJOCO_GL", "osmesa")
     parser = build_parser()
     args = parser.parse_args(argv)
+    from hydroarm.kinematics import WorkspaceError
+    from hydroarm.params import ParameterError
+
     try:
         return int(args.func(args))
-    except UsageError as exc:
+    except (UsageError, WorkspaceError, ParameterError) as exc:
         print(f"hydroarm: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -46,6 +46,9 @@ from hydroarm.observer import Diag, GainsMixin, ObserverGains, PDObserver, diago
 from hydroarm.params import ParameterError
 
 OBSERVATION_KEYS = ("time", "joint_pos", "q_ref", "qd_ref", "qdd_ref")
+
+Structure = Literal["reference", "luenberger"]
+STRUCTURES: tuple[str, ...] = ("reference", "luenberger")
 
 
 @dataclass(frozen=True)
@@ -124,7 +127,13 @@ class _ObserverController:
         torque_limit: np.ndarray | float,
         period: float,
         substeps: int,
+        actuator_lag: float = 0.0,
+        measurement_delay: int = 0,
+        structure: Structure = "reference",
     ) -> None:
+        if structure not in STRUCTURES:
+            raise ParameterError(f"structure must be one of {STRUCTURES}, got {structure!r}")
+        self.structure = structure
         limit = np.array(torque_limit, dtype=float)
         if limit.shape == ():
             limit = np.full(3, float(limit))
@@ -135,7 +144,15 @@ class _ObserverController:
         self.model = model
         self.torque_limit = limit
         self.period = float(period)
-        self.observer = PDObserver(model, observer_gains, period=period, substeps=substeps)
+        self.observer = PDObserver(
+            model,
+            observer_gains,
+            period=period,
+            substeps=substeps,
+            actuator_lag=actuator_lag,
+            measurement_delay=measurement_delay,
+            correct_model=structure == "luenberger",
+        )
         self._last_time: float | None = None
         self._saturated = np.zeros(3, dtype=bool)
         self._ready = False
@@ -163,8 +180,16 @@ class _ObserverController:
         return q_ref, qd_ref, qdd_ref
 
     def _step_out(self, tau: np.ndarray) -> np.ndarray:
-        self._saturated = np.abs(tau) > self.torque_limit
-        tau = np.clip(tau, -self.torque_limit, self.torque_limit)
+        limit = self.torque_limit
+        if self.structure == "reference":
+            # (2.7): the plant gets τ_RC + τ_RO, τ_RO = −L_D q̃̇_obs − L q̃_obs; the
+            # model (the reference) runs on τ_RC alone
+            total = tau - self.observer.correction
+            self._saturated = np.abs(total) > limit
+            self.observer.predict(np.clip(tau, -limit, limit))
+            return np.clip(total, -limit, limit)
+        self._saturated = np.abs(tau) > limit
+        tau = np.clip(tau, -limit, limit)
         self.observer.predict(tau)
         return tau
 
@@ -190,6 +215,11 @@ class MRCController(_ObserverController):
             :attr:`hydroarm.actuators.ActuatorParams.joint_torque_limit`.
         period: control and measurement period [s].
         substeps: RK4 steps of the observer per period.
+        actuator_lag: actuator time constant the observer models [s]
+            (:class:`~hydroarm.observer.PDObserver`).
+        measurement_delay: sensor latency the observer compensates [samples].
+        structure: where the observer's PD term acts, "reference" (the paper's
+            (2.7), the default) or "luenberger"; see the module docstring.
     """
 
     def __init__(
@@ -201,9 +231,19 @@ class MRCController(_ObserverController):
         torque_limit: np.ndarray | float,
         period: float = 0.1,
         substeps: int = 5,
+        actuator_lag: float = 0.0,
+        measurement_delay: int = 0,
+        structure: Structure = "reference",
     ) -> None:
         super().__init__(
-            model, observer_gains, torque_limit=torque_limit, period=period, substeps=substeps
+            model,
+            observer_gains,
+            torque_limit=torque_limit,
+            period=period,
+            substeps=substeps,
+            actuator_lag=actuator_lag,
+            measurement_delay=measurement_delay,
+            structure=structure,
         )
         self.gains = gains
         self._KP = np.array(gains.K_P)
@@ -236,6 +276,9 @@ class PIDController(_ObserverController):
         torque_limit: joint-side torque limit (3,) or scalar [N·m].
         period: control and measurement period [s].
         substeps: RK4 steps of the observer per period.
+        actuator_lag: actuator time constant the observer models [s].
+        measurement_delay: sensor latency the observer compensates [samples].
+        structure: where the observer's PD term acts; see the module docstring.
         anti_windup: if True, the integral is not updated on a joint whose command
             was clipped at the previous sample (conditional integration); the paper
             has none, so the default is False.
@@ -251,9 +294,19 @@ class PIDController(_ObserverController):
         period: float = 0.1,
         substeps: int = 5,
         anti_windup: bool = False,
+        actuator_lag: float = 0.0,
+        measurement_delay: int = 0,
+        structure: Structure = "reference",
     ) -> None:
         super().__init__(
-            model, observer_gains, torque_limit=torque_limit, period=period, substeps=substeps
+            model,
+            observer_gains,
+            torque_limit=torque_limit,
+            period=period,
+            substeps=substeps,
+            actuator_lag=actuator_lag,
+            measurement_delay=measurement_delay,
+            structure=structure,
         )
         self.gains = gains
         self.anti_windup = bool(anti_windup)
@@ -284,3 +337,32 @@ class PIDController(_ObserverController):
         self._integral = self._integral + np.where(grow, e * self.period, 0.0)
         tau = self._KD * ed + self._KP * e + self._KI * self._integral
         return self._step_out(tau)
+
+
+@dataclass(frozen=True)
+class ControllerOptions:
+    """How the controllers are implemented where the paper leaves it open.
+
+    Attributes:
+        structure: where the observer's PD term acts: "reference" (the paper's
+            (2.7): the plant gets τ_RC + τ_RO and the model runs on τ_RC) or
+            "luenberger" (the correction drives the model, the plant gets τ).
+        model_actuator_lag: if True, the observer's model feeds its torque through
+            the actuator's nominal first-order lag.
+        compensate_sensor_delay: if True, each measurement is compared with the
+            estimate at the instant it was taken (the sensor's nominal latency).
+        substeps: RK4 steps of the observer per control period.
+        pid_anti_windup: conditional integration in the PID.
+    """
+
+    structure: Structure = "reference"
+    model_actuator_lag: bool = False
+    compensate_sensor_delay: bool = False
+    substeps: int = 5
+    pid_anti_windup: bool = False
+
+    def __post_init__(self) -> None:
+        if self.structure not in STRUCTURES:
+            raise ParameterError(f"structure must be one of {STRUCTURES}, got {self.structure!r}")
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ParameterError(f"substeps must be an integer >= 1, got {self.substeps!r}")

@@ -128,7 +128,7 @@ def run_episode(
             obs = ts.observation
             action = np.asarray(policy(obs), dtype=float)
             q_hat, qd_hat = policy.estimate
-            ctl["control_time"].append(obs["time"][0])
+            ctl["control_time"].append(float(obs["time"]))
             ctl["q_meas"].append(obs["joint_pos"])
             ctl["q_hat"].append(np.array(q_hat))
             ctl["qd_hat"].append(np.array(qd_hat))

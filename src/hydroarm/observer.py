@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Self
@@ -134,6 +135,15 @@ class PDObserver:
         gains: observer gains.
         period: time between two measurements [s], > 0.
         substeps: RK4 steps per period, ≥ 1.
+        actuator_lag: time constant [s] of the first-order actuator lag the model's
+            input torque passes through (0: the commanded torque acts at once).
+        measurement_delay: latency of the measurements in samples: each one is
+            compared with the estimate that many samples earlier (0: with the
+            current estimate).
+        correct_model: if True (a Luenberger-type observer) the correction torque
+            drives the model; if False the model runs on the input torque alone and
+            the correction is for the caller to apply to the plant (the paper's
+            (2.7) reading, see :mod:`hydroarm.controllers`).
     """
 
     def __init__(
@@ -143,8 +153,17 @@ class PDObserver:
         *,
         period: float = 0.1,
         substeps: int = 10,
+        actuator_lag: float = 0.0,
+        measurement_delay: int = 0,
+        correct_model: bool = True,
     ) -> None:
         period = float(period)
+        if not (math.isfinite(actuator_lag) and actuator_lag >= 0.0):
+            raise ParameterError(f"actuator_lag must be >= 0 s, got {actuator_lag!r}")
+        if int(measurement_delay) != measurement_delay or measurement_delay < 0:
+            raise ParameterError(
+                f"measurement_delay must be an integer >= 0, got {measurement_delay!r}"
+            )
         if not (math.isfinite(period) and period > 0.0):
             raise ParameterError(f"period must be > 0 s, got {period!r}")
         if int(substeps) != substeps or substeps < 1:
@@ -153,6 +172,11 @@ class PDObserver:
         self.gains = gains
         self.period = period
         self.substeps = int(substeps)
+        self.actuator_lag = float(actuator_lag)
+        self.correct_model = bool(correct_model)
+        self.measurement_delay = int(measurement_delay)
+        self._history: deque[np.ndarray] = deque(maxlen=self.measurement_delay + 1)
+        self._tau_applied = np.zeros(3)
         self._L = np.array(gains.L)
         self._LD = np.array(gains.L_D)
         self._q = np.zeros(3)
@@ -169,6 +193,9 @@ class PDObserver:
         self._err = np.zeros(3)
         self._err_rate = np.zeros(3)
         self._corr = np.zeros(3)
+        self._tau_applied = np.zeros(3)
+        self._history.clear()
+        self._history.append(self._q.copy())
         self._ready = True
 
     def _check(self) -> None:
@@ -179,7 +206,8 @@ class PDObserver:
         """Take the measurement q_meas (3,) [rad] of this sample; set the correction."""
         self._check()
         q_meas = vector("q_meas", q_meas, 3)
-        err = q_meas - self._q
+        # the estimate at the instant the measurement was taken (oldest kept)
+        err = q_meas - self._history[0]
         self._err_rate = (err - self._err) / self.period
         self._err = err
         self._corr = self._LD * self._err_rate + self._L * err
@@ -187,12 +215,22 @@ class PDObserver:
     def predict(self, tau_joint: np.ndarray) -> None:
         """Advance the estimate by one period under joint torque tau_joint (3,) [N·m]."""
         self._check()
-        tau = vector("tau_joint", tau_joint, 3) + self._corr
+        command = vector("tau_joint", tau_joint, 3)
         dt = self.period / self.substeps
         q, qd = self._q, self._qd
         for _ in range(self.substeps):
-            q, qd = self.model.step_rk4(q, qd, tau, dt)
+            if self.actuator_lag > 0.0:
+                # exact mean over the substep of the lagged torque, then its end value
+                decay = math.exp(-dt / self.actuator_lag)
+                gap = self._tau_applied - command
+                applied = command + gap * self.actuator_lag / dt * (1.0 - decay)
+                self._tau_applied = command + gap * decay
+            else:
+                applied = self._tau_applied = command
+            drive = applied + self._corr if self.correct_model else applied
+            q, qd = self.model.step_rk4(q, qd, drive, dt)
         self._q, self._qd = q, qd
+        self._history.append(q.copy())
 
     @property
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:

@@ -11,6 +11,9 @@ A task file names every knob of a run. Its tables and keys (units in brackets):
                   [N·m, motor side], gear_ratio, control_period [s]
     [sensor]      period [s], response_time [s], response_model ("delay" | "lag"),
                   noise_mean [rad], noise_std [rad]
+    [controller]  structure ("reference" | "luenberger"), model_actuator_lag,
+                  compensate_sensor_delay (true | false), substeps, pid_anti_windup
+                  (see hydroarm.controllers.ControllerOptions)
     [controller.mrc]  K_P, K_D: diagonals of the backstepping law (3.2)
     [controller.pid]  K_P, K_I, K_D: diagonals of the PID law (4.1)
     [observer]    L, L_D: diagonals of the PD observer (3.2)
@@ -30,14 +33,14 @@ from pathlib import Path
 from typing import Any
 
 from hydroarm.actuators import ActuatorParams
-from hydroarm.controllers import MRCGains, PIDGains
+from hydroarm.controllers import ControllerOptions, MRCGains, PIDGains
 from hydroarm.observer import ObserverGains
 from hydroarm.params import ParameterError
 from hydroarm.sensors import SensorParams
 from hydroarm.suite.tracking import CurrentConfig, EnvConfig
 
 
-class TaskFileError(ValueError):
+class TaskFileError(ParameterError):
     """A task file that cannot be used; the message names the file, table and key."""
 
 
@@ -50,6 +53,7 @@ class Experiment:
         mrc: gains of the model-reference backstepping controller.
         pid: gains of the PID controller.
         observer: gains of the PD observer (shared by both controllers).
+        options: implementation choices of the controllers.
         source: the file it came from, if any.
     """
 
@@ -57,6 +61,7 @@ class Experiment:
     mrc: MRCGains
     pid: PIDGains
     observer: ObserverGains
+    options: ControllerOptions = ControllerOptions()
     source: str = ""
 
 
@@ -175,7 +180,13 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
     actuator = _dataclass(ActuatorParams, _table(doc, "actuator", at), f"{at}[actuator]")
     sensor = _dataclass(SensorParams, _table(doc, "sensor", at), f"{at}[sensor]")
     controller = _table(doc, "controller", at)
-    _unknown(controller, ("mrc", "pid"), f"{at}[controller]")
+    option_keys = {f.name for f in dataclasses.fields(ControllerOptions)}
+    _unknown(controller, {"mrc", "pid"} | option_keys, f"{at}[controller]")
+    options = _dataclass(
+        ControllerOptions,
+        {k: v for k, v in controller.items() if k in option_keys},
+        f"{at}[controller]",
+    )
     mrc = _gains(MRCGains, _table(controller, "mrc", at), f"{at}[controller.mrc]")
     pid = _gains(PIDGains, _table(controller, "pid", at), f"{at}[controller.pid]")
     observer = _gains(ObserverGains, _table(doc, "observer", at), f"{at}[observer]")
@@ -183,7 +194,7 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
         env = EnvConfig(current=current, actuator=actuator, sensor=sensor, **env_values)
     except (ParameterError, ValueError) as exc:
         raise TaskFileError(f"{at}{exc}") from exc
-    return Experiment(env=env, mrc=mrc, pid=pid, observer=observer, source=source)
+    return Experiment(env=env, mrc=mrc, pid=pid, observer=observer, options=options, source=source)
 
 
 def load(path: str | Path) -> Experiment:
@@ -227,6 +238,7 @@ def dumps(exp: Experiment) -> str:
         ("plant.current", env.current),
         ("actuator", env.actuator),
         ("sensor", env.sensor),
+        ("controller", exp.options),
         ("controller.mrc", exp.mrc),
         ("controller.pid", exp.pid),
         ("observer", exp.observer),

@@ -9,7 +9,7 @@ Observations (an ``OrderedDict``, all float64, shape (3,) unless stated):
 
 | key | unit | what |
 | --- | --- | --- |
-| ``time`` | s | (1,) simulated time at the sample |
+| ``time`` | s | () simulated time at the sample |
 | ``joint_pos`` | rad | measured joint angles (sensor: latency or lag, noise) |
 | ``q_ref``, ``qd_ref``, ``qdd_ref`` | rad, rad/s, rad/s² | joint reference at ``time`` |
 | ``p_ref`` | m | desired tool-tip position, base frame |
@@ -215,7 +215,7 @@ class TrackingTask(base.Task):
 
     def observation_spec(self, physics: ArmPhysics) -> collections.OrderedDict:
         """Specs of the observation dict (see the module docstring)."""
-        obs = collections.OrderedDict(time=specs.Array((1,), np.float64, name="time"))
+        obs = collections.OrderedDict(time=specs.Array((), np.float64, name="time"))
         for key in ("joint_pos", "q_ref", "qd_ref", "qdd_ref", "p_ref"):
             obs[key] = specs.Array((3,), np.float64, name=key)
         return obs
@@ -230,7 +230,7 @@ class TrackingTask(base.Task):
         q_ref, qd_ref, qdd_ref = self.reference.sample(min(t, self.config.duration))
         p_ref, _, _ = self.reference.traj.sample(min(t, self.config.duration))
         obs = collections.OrderedDict()
-        obs["time"] = np.array([t])
+        obs["time"] = np.array(t)
         obs["joint_pos"] = self.sensor.measure(physics.joint_angles())
         obs["q_ref"], obs["qd_ref"], obs["qdd_ref"] = q_ref, qd_ref, qdd_ref
         obs["p_ref"] = p_ref

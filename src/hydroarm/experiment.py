@@ -1,0 +1,237 @@
+"""Run a task file's experiment: controllers on the environment → files in a folder.
+
+``run(exp, controllers=..., out=DIR)`` writes
+
+* ``metrics.json`` — per controller, the metrics of :mod:`hydroarm.metrics`;
+* ``trajectory.npz`` — per controller (key prefix ``mrc_`` / ``pid_``): time, desired,
+  actual and estimated joints, desired and actual task-space positions, commanded
+  and applied torques;
+* ``joint_errors.png``, ``task_errors.png``, ``path_3d.png``, ``torques.png`` — the
+  paper's Figs 3–11 with both controllers on each figure;
+* optionally an MP4 video, the controllers side by side.
+
+Everything is written into a staging folder first and moved into ``DIR`` only when
+all of it exists, so a failure leaves nothing half-written there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from hydroarm import metrics, plots, trajectories
+from hydroarm.controllers import MRCController, PIDController
+from hydroarm.dynamics import AnalyticModel
+from hydroarm.episode import Episode, run_episode
+from hydroarm.params import Water
+from hydroarm.suite.tracking import EnvConfig
+from hydroarm.taskfile import Experiment, dumps
+
+CONTROLLERS = ("mrc", "pid")
+
+#: Transient cut-off of the "after the initial transient" metrics [s].
+TRANSIENT_CUTOFF = 2.0
+
+
+def make_policy(exp: Experiment, name: str) -> MRCController | PIDController:
+    """The controller ``name`` ("mrc" or "pid") with the experiment's gains.
+
+    Its internal model is the nominal arm (the paper's, no payload) in still sea
+    water: the controller knows neither the plant's uncertainty, payload nor current.
+    """
+    env, opt = exp.env, exp.options
+    model = AnalyticModel(env.nominal_arm(), Water())
+    common = dict(
+        # the largest joint torque the driver can command: gear ratio × motor saturation
+        torque_limit=env.actuator.gear_ratio * env.actuator.saturation,
+        period=env.control_period,
+        substeps=opt.substeps,
+        structure=opt.structure,
+        actuator_lag=env.actuator.delay
+        if opt.model_actuator_lag and env.actuator.delay_model == "lag"
+        else 0.0,
+        measurement_delay=env.sensor.delay_samples
+        if opt.compensate_sensor_delay and env.sensor.response_model == "delay"
+        else 0,
+    )
+    if name == "mrc":
+        return MRCController(model, exp.mrc, exp.observer, **common)
+    if name == "pid":
+        return PIDController(
+            exp.pid, exp.observer, model, anti_windup=opt.pid_anti_windup, **common
+        )
+    raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
+
+
+def episode_metrics(env: EnvConfig, ep: Episode) -> dict[str, float]:
+    """The metrics of one episode (see :mod:`hydroarm.metrics`), after t = 2 s too.
+
+    The observer's estimate exists at the control instants; it is interpolated
+    linearly onto the plant's samples for the observer error q − q̂.
+    """
+    q_hat = np.column_stack([np.interp(ep.time, ep.control_time, ep.q_hat[:, j]) for j in range(3)])
+    return metrics.episode_metrics(
+        ep.time,
+        ep.q_des - ep.q,
+        ep.p_des - ep.p,
+        ep.q - q_hat,
+        ep.torque,
+        ep.motor,
+        env.actuator.saturation,
+        t_cut=TRANSIENT_CUTOFF,
+    )
+
+
+def path_points(env: EnvConfig, n: int = 120) -> np.ndarray:
+    """(n, 3) points of the desired path [m], for markers in the video."""
+    traj = env.trajectory()
+    return np.array([traj.sample(t)[0] for t in np.linspace(0.0, env.duration, n)])
+
+
+def run(
+    exp: Experiment,
+    *,
+    controllers: Sequence[str] = CONTROLLERS,
+    out: str | os.PathLike[str] | None = None,
+    video: str | os.PathLike[str] | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, dict[str, float]]:
+    """Run each controller on the experiment's environment.
+
+    Args:
+        exp: the parsed task file.
+        controllers: names among :data:`CONTROLLERS`.
+        out: folder for metrics, trajectories and figures (None: write nothing).
+        video: MP4 path for a headless video (None: no video).
+        progress: called with 1 per control period (and per video frame).
+
+    Returns:
+        controller name → metrics.
+
+    Raises:
+        WorkspaceError: the trajectory or initial point is unreachable (before any
+            episode runs).
+    """
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown:
+        raise ValueError(f"unknown controller(s) {unknown}; choose from {CONTROLLERS}")
+    env = exp.env
+    nominal = env.nominal_arm()
+    trajectories.validate(nominal, env.trajectory(), elbow=env.elbow)
+    trajectories.initial_joints(nominal, env.trajectory(), env.initial_error, elbow=env.elbow)
+
+    edits: tuple = ()
+    if video is not None:
+        from hydroarm.video import path_markers
+
+        edits = (path_markers(path_points(env)),)
+    episodes: dict[str, Episode] = {}
+    models = {}
+    for name in controllers:
+        episodes[name], models[name] = run_episode(
+            env, make_policy(exp, name), progress=progress, extra_spec_edits=edits
+        )
+    results = {name: episode_metrics(env, ep) for name, ep in episodes.items()}
+    if out is None and video is None:
+        return results
+
+    # stage next to the destination so that the final moves are renames
+    anchor = Path(out) if out is not None else Path(video).parent
+    anchor.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".hydroarm-staging-", dir=anchor))
+    try:
+        moves: list[tuple[Path, Path]] = []
+        if out is not None:
+            names = _write_outputs(exp, episodes, results, staging)
+            moves += [(staging / n, Path(out) / n) for n in names]
+        if video is not None:
+            _write_video(episodes, models, staging / "video.mp4", progress=progress)
+            moves.append((staging / "video.mp4", Path(video)))
+        for src, dst in moves:
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.move(str(src), str(dst))
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return results
+
+
+def _write_outputs(
+    exp: Experiment,
+    episodes: dict[str, Episode],
+    results: dict[str, dict[str, float]],
+    staging: Path,
+) -> tuple[str, ...]:
+    env = exp.env
+    doc = {
+        "task": exp.source,
+        "transient_cutoff_s": TRANSIENT_CUTOFF,
+        "units": "see hydroarm.metrics: errors rad (joint) and m (task), torques N·m, time s",
+        "controllers": results,
+        "settings": dumps(exp),
+    }
+    (staging / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
+    arrays = {}
+    keep = (
+        "time",
+        "q_des",
+        "q",
+        "p_des",
+        "p",
+        "torque",
+        "motor",
+        "control_time",
+        "q_hat",
+        "qd_hat",
+        "q_meas",
+        "command",
+        "motor_command",
+    )
+    for name, ep in episodes.items():
+        for key in keep:
+            arrays[f"{name}_{key}"] = getattr(ep, key)
+    np.savez_compressed(staging / "trajectory.npz", **arrays)
+    where = f"{env.task}, {'ideal' if env.mode == 'paper' and env.payload == 0 else 'disturbed'}"
+    title = f"{Path(exp.source).stem or env.task} ({where} reading)"
+    plots.plot_joint_errors(episodes, staging / "joint_errors.png", title=title)
+    plots.plot_task_errors(episodes, staging / "task_errors.png", title=title)
+    plots.plot_path_3d(episodes, staging / "path_3d.png", title=title)
+    plots.plot_torques(
+        episodes, staging / "torques.png", title=title, saturation=env.actuator.saturation
+    )
+    return (
+        "metrics.json",
+        "trajectory.npz",
+        "joint_errors.png",
+        "task_errors.png",
+        "path_3d.png",
+        "torques.png",
+    )
+
+
+def _write_video(
+    episodes: dict[str, Episode],
+    models: dict,
+    path: Path,
+    *,
+    progress: Callable[[int], None] | None,
+) -> None:
+    from hydroarm import video
+
+    panes = [
+        video.render_frames(models[name], ep.time, ep.q, progress=progress)
+        for name, ep in episodes.items()
+    ]
+    frames = np.concatenate(panes, axis=2) if len(panes) > 1 else panes[0]
+    video.write_video(path, frames)
+
+
+def replace_gains(exp: Experiment, **changes: object) -> Experiment:
+    """A copy of ``exp`` with fields replaced (``mrc=...``, ``env=...``)."""
+    return dataclasses.replace(exp, **changes)
