@@ -41,19 +41,19 @@ BEGIN, END = "<!-- bench_plant:begin -->", "<!-- bench_plant:end -->"
 WATER = Water().with_current(0.5, sideslip=0.4, attack=0.1)
 
 
-def interleaved(runs: dict[str, Callable[[], None]], repeats: int) -> dict[str, float]:
+def interleaved(runs: dict[str, Callable[[], float | None]], repeats: int) -> dict[str, float]:
     """Best wall time [s] of each run over ``repeats`` rounds, after one warm-up round.
 
     The runs are interleaved (one of each per round), so that a burst of load from
     other processes on the machine disturbs one sample of each, not every sample of
-    one of them.
+    one of them. A run that returns a float has timed itself (excluding its set-up).
     """
     best = dict.fromkeys(runs, float("inf"))
     for round_ in range(repeats + 1):
         for name, run in runs.items():
             t0 = time.perf_counter()
-            run()
-            elapsed = time.perf_counter() - t0
+            timed = run()
+            elapsed = time.perf_counter() - t0 if timed is None else timed
             if round_ > 0:
                 best[name] = min(best[name], elapsed)
     return best
@@ -89,20 +89,28 @@ def caller(fn: Callable[[], object], ncall: int, callback: object = None) -> Cal
 
 
 def roller(
-    pool: rollout.Rollout,
+    nthread: int,
     models: list[mujoco.MjModel],
     initial: np.ndarray,
     control: np.ndarray,
     callback: object,
-) -> Callable[[], None]:
-    """A run of one ``mujoco.rollout`` of all ``models`` on ``pool``'s threads."""
-    datas = [mujoco.MjData(models[0]) for _ in range(max(pool.nthread, 1))]
+) -> Callable[[], float]:
+    """A self-timed ``mujoco.rollout`` of all ``models`` on a fresh pool of ``nthread`` threads.
+
+    The pool is started before and shut down after the timed rollout, so that no idle
+    pool of another measurement is alive while it runs.
+    """
+    datas = [mujoco.MjData(models[0]) for _ in range(nthread)]
     state = np.empty((len(models), control.shape[1], initial.shape[1]))
 
-    def run() -> None:
+    def run() -> float:
         mujoco.set_mjcb_passive(callback)
-        pool.rollout(models, datas, initial, control, state=state)
+        with rollout.Rollout(nthread=nthread) as pool:
+            t0 = time.perf_counter()
+            pool.rollout(models, datas, initial, control, state=state)
+            elapsed = time.perf_counter() - t0
         mujoco.set_mjcb_passive(None)
+        return elapsed
 
     return run
 
@@ -208,7 +216,7 @@ def main() -> int:
     lines += [
         "### (b) Analytic model vs MuJoCo (paper hydrodynamics)",
         "",
-        "| call | µs | MuJoCo call | µs (native callback) | µs (no callback) | ratio |",
+        "| call | µs | MuJoCo call | µs (native callback) | µs (no callback: rigid arm) | ratio |",
         "|---|---:|---|---:|---:|---:|",
         f"| `AnalyticModel.inverse_dynamics` | {t_inv:.1f} | `mj_inverse` | {inv_c:.2f} "
         f"| {inv_0:.2f} | {t_inv / inv_c:.1f} |",
@@ -229,26 +237,28 @@ def main() -> int:
         "| mode | callback | 1 thread [s] | 2 threads [s] | speed-up |",
         "|---|---|---:|---:|---:|",
     ]
-    pools = {n: rollout.Rollout(nthread=n) for n in (1, 2)}
     runs = {}
     for mode in ("paper", "mujoco"):
         plants = plant_models(n_plants, mode, rng)
         initial, control = rollout_inputs(plants, nstep, rng)
-        for n, pool in pools.items():
-            runs[f"{mode} {n}"] = roller(pool, plants, initial, control, c_cb)
+        for n in (1, 2):
+            runs[f"{mode} {n}"] = roller(n, plants, initial, control, c_cb)
+            if mode == "mujoco":  # control: MuJoCo alone, ellipsoid fluid, no callback
+                runs[f"bare {n}"] = roller(n, plants, initial, control, None)
     # the Python callback holds the GIL, so threads cannot help (a shorter run)
     n_py_plants, n_py_steps = 4, max(10, int(100 * scale))
     plants = plant_models(n_py_plants, "paper", rng)
     initial, control = rollout_inputs(plants, n_py_steps, rng)
-    for n, pool in pools.items():
-        runs[f"python {n}"] = roller(pool, plants, initial, control, py_cb)
-    best = interleaved(runs, repeats)
-    for pool in pools.values():
-        pool.close()
+    for n in (1, 2):
+        runs[f"python {n}"] = roller(n, plants, initial, control, py_cb)
+    best = interleaved(runs, 2 * repeats)
     for mode in ("paper", "mujoco"):
         t1, t2 = best[f"{mode} 1"], best[f"{mode} 2"]
         lines.append(f"| {mode} | native | {t1:.3f} | {t2:.3f} | {t1 / t2:.2f} |")
         ratios.append(f"rollout {mode:6s} native 1 → 2 threads speed-up: {t1 / t2:.2f}")
+    t1, t2 = best["bare 1"], best["bare 2"]
+    lines.append(f"| mujoco | none (MuJoCo alone, control) | {t1:.3f} | {t2:.3f} | {t1 / t2:.2f} |")
+    ratios.append(f"rollout mujoco no callback 1 → 2 threads speed-up (control): {t1 / t2:.2f}")
     t1, t2 = best["python 1"], best["python 2"]
     lines += [
         f"| paper | Python ({n_py_plants} plants × {n_py_steps} steps) | {t1:.3f} | {t2:.3f} "

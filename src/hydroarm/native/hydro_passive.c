@@ -202,14 +202,18 @@ HYDROARM_API void hydroarm_passive(const mjModel* m, mjData* d) {
     add_jac_t_vec(qfrc, jl, force, nv);
     add_jac_t_vec(qfrc, jr, torque, nv);
 
-    // buoyancy -rho V g at the centre of buoyancy, world frame
+    // buoyancy b = -rho V g at the centre of buoyancy c, world frame: the Jacobian of c
+    // is jacp - [c - pos]x jacr, so its joint force is jacp^T b + jacr^T ((c - pos) x b)
+    // (the reference calls mj_jac at c; in paper mode pos is c and the moment is zero)
     const mjtNum* cob = d->site_xpos + 3 * site;
-    mj_jac(m, d, jacp, NULL, cob, body);
-    mjtNum buoy[3];
+    mjtNum buoy[3], arm[3], moment[3];
     for (int k = 0; k < 3; k++) {
       buoy[k] = -density * volume * m->opt.gravity[k];
+      arm[k] = cob[k] - pos[k];
     }
+    cross3(moment, arm, buoy);
     add_jac_t_vec(qfrc, jacp, buoy, nv);
+    add_jac_t_vec(qfrc, jacr, moment, nv);
   }
 
   mj_factorM(m, d);
