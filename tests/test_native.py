@@ -336,3 +336,12 @@ def test_cache_dir_falls_back_to_xdg(tmp_path: Path, monkeypatch: pytest.MonkeyP
     assert native.cache_dir() == tmp_path / "hydroarm"
     monkeypatch.setenv("HYDROARM_NATIVE_CACHE", str(tmp_path / "explicit"))
     assert native.cache_dir() == tmp_path / "explicit"
+
+
+@pytest.mark.parametrize("integrator", ["Euler", "implicit", "implicitfast"])
+def test_other_integrators_match_python(c_callback: object, integrator: str) -> None:
+    water = Water().with_current(0.4, sideslip=-0.3)
+    model = plant.build_model(offset_arm(), water, mode="paper", integrator=integrator)
+    reference = _trajectory(plant.passive_python, model, 0.5)
+    fast = _trajectory(c_callback, model, 0.5)
+    assert np.max(np.abs(fast - reference)) < TRAJECTORY_ATOL
