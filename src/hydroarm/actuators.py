@@ -80,6 +80,9 @@ class ActuatorParams:
         saturation: motor torque limit [N·m] (motor side), > 0.
         gear_ratio: gear ratio N, > 0; joint torque = η·N·motor torque.
         control_period: time between two commands [s], > 0.
+        compensate_efficiency: if True the driver divides the desired joint torque
+            by η·N (a drive calibrated for its known efficiency), else by N (the
+            efficiency is a loss the controller does not see).
     """
 
     delay: float = 0.2
@@ -88,8 +91,14 @@ class ActuatorParams:
     saturation: float = 5.0
     gear_ratio: float = DEFAULT_GEAR_RATIO
     control_period: float = 0.1
+    compensate_efficiency: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.compensate_efficiency, bool):
+            raise ParameterError(
+                f"compensate_efficiency must be true or false, got {self.compensate_efficiency!r}"
+            )
+
         def finite(name: str) -> float:
             value = getattr(self, name)
             try:
@@ -125,6 +134,12 @@ class ActuatorParams:
     def joint_torque_limit(self) -> np.ndarray:
         """Largest joint torque the actuators can give, η·N·saturation, (3,) [N·m]."""
         return np.full(3, self.gain * self.saturation)
+
+    @property
+    def command_limit(self) -> float:
+        """Desired joint torque [N·m] at which the driver's motor command saturates."""
+        scale = self.gain if self.compensate_efficiency else self.gear_ratio
+        return scale * self.saturation
 
     @property
     def delay_steps(self) -> int:
@@ -193,11 +208,16 @@ class ActuatorDriver:
 
     Args:
         params: actuator characteristics.
-        compensate_efficiency: divide by η·N instead of N.
+        compensate_efficiency: divide by η·N instead of N; default
+            ``params.compensate_efficiency``.
     """
 
-    def __init__(self, params: ActuatorParams, *, compensate_efficiency: bool = False) -> None:
+    def __init__(
+        self, params: ActuatorParams, *, compensate_efficiency: bool | None = None
+    ) -> None:
         self.params = params
+        if compensate_efficiency is None:
+            compensate_efficiency = params.compensate_efficiency
         self._scale = params.gain if compensate_efficiency else params.gear_ratio
         self._queue: deque[np.ndarray] = deque()
         self._saturated = np.zeros(3, dtype=bool)

@@ -49,6 +49,8 @@ OBSERVATION_KEYS = ("time", "joint_pos", "q_ref", "qd_ref", "qdd_ref")
 
 Structure = Literal["reference", "luenberger"]
 STRUCTURES: tuple[str, ...] = ("reference", "luenberger")
+ObserverInit = Literal["measurement", "reference"]
+OBSERVER_INITS: tuple[str, ...] = ("measurement", "reference")
 
 
 @dataclass(frozen=True)
@@ -130,7 +132,13 @@ class _ObserverController:
         actuator_lag: float = 0.0,
         measurement_delay: int = 0,
         structure: Structure = "reference",
+        observer_init: ObserverInit = "measurement",
     ) -> None:
+        if observer_init not in OBSERVER_INITS:
+            raise ParameterError(
+                f"observer_init must be one of {OBSERVER_INITS}, got {observer_init!r}"
+            )
+        self.observer_init = observer_init
         if structure not in STRUCTURES:
             raise ParameterError(f"structure must be one of {STRUCTURES}, got {structure!r}")
         self.structure = structure
@@ -158,8 +166,8 @@ class _ObserverController:
         self._ready = False
 
     def _start(self, obs: Mapping[str, Any]) -> None:
-        _, q_meas, _, _, _ = _observation(obs)
-        self.observer.reset(q_meas)
+        _, q_meas, q_ref, _, _ = _observation(obs)
+        self.observer.reset(q_meas if self.observer_init == "measurement" else q_ref)
         self._last_time = None
         self._saturated = np.zeros(3, dtype=bool)
         self._ready = True
@@ -220,6 +228,8 @@ class MRCController(_ObserverController):
         measurement_delay: sensor latency the observer compensates [samples].
         structure: where the observer's PD term acts, "reference" (the paper's
             (2.7), the default) or "luenberger"; see the module docstring.
+        observer_init: start the estimate at the first "measurement" (at rest) or
+            at the "reference" q_d(0).
     """
 
     def __init__(
@@ -234,6 +244,7 @@ class MRCController(_ObserverController):
         actuator_lag: float = 0.0,
         measurement_delay: int = 0,
         structure: Structure = "reference",
+        observer_init: ObserverInit = "measurement",
     ) -> None:
         super().__init__(
             model,
@@ -244,6 +255,7 @@ class MRCController(_ObserverController):
             actuator_lag=actuator_lag,
             measurement_delay=measurement_delay,
             structure=structure,
+            observer_init=observer_init,
         )
         self.gains = gains
         self._KP = np.array(gains.K_P)
@@ -279,6 +291,8 @@ class PIDController(_ObserverController):
         actuator_lag: actuator time constant the observer models [s].
         measurement_delay: sensor latency the observer compensates [samples].
         structure: where the observer's PD term acts; see the module docstring.
+        observer_init: start the estimate at the first "measurement" or at the
+            "reference" q_d(0).
         anti_windup: if True, the integral is not updated on a joint whose command
             was clipped at the previous sample (conditional integration); the paper
             has none, so the default is False.
@@ -297,6 +311,7 @@ class PIDController(_ObserverController):
         actuator_lag: float = 0.0,
         measurement_delay: int = 0,
         structure: Structure = "reference",
+        observer_init: ObserverInit = "measurement",
     ) -> None:
         super().__init__(
             model,
@@ -307,6 +322,7 @@ class PIDController(_ObserverController):
             actuator_lag=actuator_lag,
             measurement_delay=measurement_delay,
             structure=structure,
+            observer_init=observer_init,
         )
         self.gains = gains
         self.anti_windup = bool(anti_windup)
@@ -353,6 +369,7 @@ class ControllerOptions:
             estimate at the instant it was taken (the sensor's nominal latency).
         substeps: RK4 steps of the observer per control period.
         pid_anti_windup: conditional integration in the PID.
+        observer_init: where the estimate starts, "measurement" or "reference".
     """
 
     structure: Structure = "reference"
@@ -360,8 +377,13 @@ class ControllerOptions:
     compensate_sensor_delay: bool = False
     substeps: int = 5
     pid_anti_windup: bool = False
+    observer_init: ObserverInit = "measurement"
 
     def __post_init__(self) -> None:
+        if self.observer_init not in OBSERVER_INITS:
+            raise ParameterError(
+                f"observer_init must be one of {OBSERVER_INITS}, got {self.observer_init!r}"
+            )
         if self.structure not in STRUCTURES:
             raise ParameterError(f"structure must be one of {STRUCTURES}, got {self.structure!r}")
         if int(self.substeps) != self.substeps or self.substeps < 1:

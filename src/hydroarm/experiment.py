@@ -49,11 +49,12 @@ def make_policy(exp: Experiment, name: str) -> MRCController | PIDController:
     env, opt = exp.env, exp.options
     model = AnalyticModel(env.nominal_arm(), Water())
     common = dict(
-        # the largest joint torque the driver can command: gear ratio × motor saturation
-        torque_limit=env.actuator.gear_ratio * env.actuator.saturation,
+        # the largest joint torque the driver can command before the motor saturates
+        torque_limit=env.actuator.command_limit,
         period=env.control_period,
         substeps=opt.substeps,
         structure=opt.structure,
+        observer_init=opt.observer_init,
         actuator_lag=env.actuator.delay
         if opt.model_actuator_lag and env.actuator.delay_model == "lag"
         else 0.0,

@@ -196,7 +196,7 @@ class TrackingTask(base.Task):
         self.q0 = np.array(q0, dtype=float)
         self.driver = ActuatorDriver(config.actuator)
         self.sensor = JointSensor(config.sensor, rng)
-        self._limit = config.actuator.gear_ratio * config.actuator.saturation
+        self._limit = config.actuator.command_limit
 
     def initialize_episode(self, physics: ArmPhysics) -> None:
         """Start at q0 at rest, actuators idle, sensor primed with q0."""
