@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.hydroarm-installed
 export MUJOCO_GL ?= osmesa
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup demo test bench lint format clean
+.PHONY: setup demo compare reproduce test bench lint format clean
 
 setup: $(STAMP)
 
@@ -21,7 +21,14 @@ $(STAMP): pyproject.toml scripts/system-deps.sh
 
 demo: $(STAMP)
 	$(VENV)/bin/hydroarm check
+	$(VENV)/bin/hydroarm run tasks/line_disturbed.toml --controller both \
+		--out videos/line_disturbed --video videos/line_disturbed.mp4
+
+compare: $(STAMP)
 	$(VENV)/bin/hydroarm compare --out videos/compare.png
+
+reproduce: $(STAMP)
+	$(VENV)/bin/hydroarm reproduce --out docs/reproduction.md
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check src tests bench

@@ -98,6 +98,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from hydroarm import reproduction
+
+    with tqdm(desc="reproduce", unit="episode", disable=args.quiet) as bar:
+        text = reproduction.generate(
+            tasks_dir=Path(args.tasks), progress=bar.update, set_total=bar.reset
+        )
+    out = Path(args.out)
+    from hydroarm.outputs import atomic_path
+
+    with atomic_path(out) as tmp:
+        tmp.write_text(text)
+    print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``hydroarm`` command."""
     parser = argparse.ArgumentParser(
@@ -124,6 +140,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", default=None, help="also render an MP4 here (headless)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser(
+        "reproduce", help="regenerate docs/reproduction.md from fresh runs of the paper's tasks"
+    )
+    p.add_argument("--tasks", default="tasks", help="folder of the paper's task files")
+    p.add_argument("--out", default="docs/reproduction.md", help="report file (Markdown)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_reproduce)
     return parser
 
 
