@@ -266,13 +266,17 @@ def _payload_paragraph(exp: Experiment) -> str:
     loaded = AnalyticModel(ArmParams.paper(payload=env.payload), Water()).restoring(q_end)
     extra = loaded - nominal
     L = np.array(exp.observer.L)
+
+    def vec(v: np.ndarray) -> str:
+        return ", ".join(_fmt(float(np.round(x, 9)) + 0.0) for x in v)
+
     return (
         f"**The unknown payload and the observer's stiffness.** Neither controller's model "
         f"knows the {env.payload:g} kg payload. At the end of the line it needs "
-        f"({', '.join(_fmt(float(np.round(x, 9)) + 0.0) for x in extra)}) N·m more at the joints; the only "
+        f"({vec(extra)}) N·m more at the joints; the only "
         "feedback from the measured joints is the observer's PD term, whose stiffness "
         f"L = diag({', '.join(f'{x:g}' for x in L)}) N·m/rad balances that only at an "
-        f"observer error of about ({', '.join(_fmt(float(np.round(x, 9)) + 0.0) for x in extra / L)}) rad, "
+        f"observer error of about ({vec(extra / L)}) rad, "
         "and the weight's own negative stiffness adds to it. No integral acts on the "
         "measured error (in the default structure the PID's integral acts on the model's "
         "error), so with Table 2's "
