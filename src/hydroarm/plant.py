@@ -24,6 +24,10 @@ numeric. Added mass enters the inertia: the callback adds ΣJᵀAJ to ``data.M``
 refactorises it with ``mj_factorM``; MuJoCo calls the passive callback after it has
 built and factorised M and before it solves for the acceleration (a test guards
 that order).
+
+Two implementations of the callback exist: the native C one of
+:mod:`hydroarm.native` (the default wherever it builds) and :func:`passive_python`,
+the readable reference; tests hold them equal to 1e-12.
 """
 
 from __future__ import annotations
