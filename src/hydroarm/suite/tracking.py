@@ -99,6 +99,10 @@ class EnvConfig:
     def __post_init__(self) -> None:
         if self.task not in TASKS:
             raise ParameterError(f"task must be one of {TASKS}, got {self.task!r}")
+        if self.mode not in plant.MODES:
+            raise ParameterError(f"mode must be one of {plant.MODES}, got {self.mode!r}")
+        if self.elbow not in ("up", "down"):
+            raise ParameterError(f"elbow must be 'up' or 'down', got {self.elbow!r}")
         for name in ("duration", "timestep"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
