@@ -1,0 +1,215 @@
+"""Task files: the shipped ones parse, dumps/parse round-trips, mistakes are named."""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from hydroarm import experiment, taskfile
+from hydroarm.actuators import ActuatorParams
+from hydroarm.controllers import ControllerOptions, MRCGains, PIDGains
+from hydroarm.kinematics import WorkspaceError
+from hydroarm.observer import ObserverGains
+from hydroarm.sensors import SensorParams
+from hydroarm.suite import CurrentConfig, EnvConfig
+from hydroarm.taskfile import Experiment, TaskFileError
+
+TASKS = Path(__file__).resolve().parents[1] / "tasks"
+TASK_FILES = sorted(TASKS.glob("*.toml"))
+
+
+def test_there_are_task_files() -> None:
+    names = {p.name for p in TASK_FILES}
+    assert {
+        "line_ideal.toml",
+        "line_disturbed.toml",
+        "circle_ideal.toml",
+        "circle_disturbed.toml",
+    } <= names
+
+
+@pytest.mark.parametrize("path", TASK_FILES, ids=lambda p: p.name)
+def test_every_task_file_parses(path: Path) -> None:
+    exp = taskfile.load(path)
+    assert isinstance(exp, Experiment)
+    assert exp.source == str(path)
+    # the paper's tasks are named <trajectory>_<condition> and equal the presets
+    task, condition = path.stem.split("_")
+    assert exp.env == EnvConfig.preset(task, condition)
+    assert exp.mrc == MRCGains.paper()
+    assert exp.pid == PIDGains.paper()
+    assert exp.observer == ObserverGains.paper()
+    # and they round-trip
+    again = taskfile.parse(tomllib.loads(taskfile.dumps(exp)), source=exp.source)
+    assert again == exp
+
+
+def _changed_everywhere() -> Experiment:
+    """An experiment in which every knob differs from its default."""
+    period = 0.04
+    env = EnvConfig(
+        task="circle",
+        duration=7.5,
+        elbow="down",
+        initial_error=(0.05, -0.1, 0.2),
+        seed=7,
+        mode="mujoco",
+        timestep=0.002,
+        uncertainty=0.05,
+        payload=2.5,
+        current=CurrentConfig(speed=0.3, sideslip=10.0, attack=-20.0),
+        actuator=ActuatorParams(
+            delay=0.12,
+            delay_model="transport",
+            efficiency=0.9,
+            saturation=4.0,
+            gear_ratio=80.0,
+            control_period=period,
+            compensate_efficiency=True,
+        ),
+        sensor=SensorParams(
+            period=period,
+            response_time=0.05,
+            response_model="lag",
+            noise_mean=0.002,
+            noise_std=0.003,
+        ),
+        record_every=4,
+    )
+    options = ControllerOptions(
+        structure="luenberger",
+        model_actuator_lag=True,
+        compensate_sensor_delay=True,
+        substeps=3,
+        pid_anti_windup=True,
+        observer_init="reference",
+    )
+    return Experiment(
+        env=env,
+        mrc=MRCGains(K_P=(1.0, 2.0, 3.0), K_D=(0.5, 0.6, 0.7)),
+        pid=PIDGains(K_P=(10.0, 20.0, 30.0), K_D=(1.0, 2.0, 3.0), K_I=(0.1, 0.2, 0.3)),
+        observer=ObserverGains(L=(4.0, 5.0, 6.0), L_D=(7.0, 8.0, 9.0)),
+        options=options,
+        source="changed.toml",
+    )
+
+
+def _leaves(obj: object, prefix: str = "") -> dict[str, object]:
+    out: dict[str, object] = {}
+    for f in dataclasses.fields(obj):  # type: ignore[arg-type]
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            out.update(_leaves(value, f"{prefix}{f.name}."))
+        else:
+            out[f"{prefix}{f.name}"] = value
+    return out
+
+
+def test_dumps_then_parse_round_trips_every_knob() -> None:
+    exp = _changed_everywhere()
+    default = Experiment(
+        env=EnvConfig(),
+        mrc=MRCGains.paper(),
+        pid=PIDGains.paper(),
+        observer=ObserverGains.paper(),
+    )
+    changed, base = _leaves(exp), _leaves(default)
+    same = [k for k in changed if k != "source" and changed[k] == base[k]]
+    assert not same, f"the round-trip experiment should change these knobs too: {same}"
+    text = taskfile.dumps(exp)
+    again = taskfile.parse(tomllib.loads(text), source=exp.source)
+    assert again == exp
+    assert _leaves(again) == changed
+    # and dumps is a fixed point
+    assert taskfile.dumps(again) == text
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "task.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("text", "named"),
+    [
+        ("[plant]\ntimestepp = 0.001\n", ["[plant]", "timestepp"]),
+        ("[plantt]\ntimestep = 0.001\n", ["plantt"]),
+        ('[plant]\ntimestep = "abc"\n', ["[plant] timestep", "abc"]),
+        ("[plant]\ntimestep = 0.0\n", ["timestep", "> 0"]),
+        ("[plant]\ntimestep = -0.001\n", ["timestep", "> 0"]),
+        ('[plant]\nmode = "wavy"\n', ["mode", "wavy"]),
+        ('[task]\nelbow = "sideways"\n', ["elbow", "sideways"]),
+        ('[task]\ntrajectory = "spiral"\n', ["spiral"]),
+        ("[task]\ninitial_error = [0.1, 0.3]\n", ["initial_error", "3 numbers"]),
+        ("[task]\nseed = 1.5\n", ["seed", "integer"]),
+        ("[actuator]\nefficiency = 1.5\n", ["[actuator]", "efficiency"]),
+        ("[sensor]\nperiod = 0.05\n", ["sensor.period", "control period"]),
+        ("[controller]\nsubsteps = 0\n", ["[controller]", "substeps"]),
+        ("[controller.mrc]\nK_Q = [1.0, 2.0, 3.0]\n", ["[controller.mrc]", "k_q"]),
+        ("[controller.pid]\nK_P = [-1.0, 2.0, 3.0]\n", ["[controller.pid]", "K_P"]),
+        ("[plant.current]\nspeeed = 1.0\n", ["[plant.current]", "speeed"]),
+        ("[plant\n", ["not valid TOML"]),
+    ],
+    ids=lambda v: v if isinstance(v, str) else None,
+)
+def test_mistakes_are_task_file_errors_naming_the_key(
+    tmp_path: Path, text: str, named: list[str]
+) -> None:
+    path = _write(tmp_path, text)
+    with pytest.raises(TaskFileError) as info:
+        taskfile.load(path)
+    message = str(info.value)
+    assert str(path) in message
+    for part in named:
+        assert part in message, (part, message)
+
+
+def test_missing_file_is_a_task_file_error(tmp_path: Path) -> None:
+    path = tmp_path / "nope.toml"
+    with pytest.raises(TaskFileError, match="nope.toml"):
+        taskfile.load(path)
+
+
+@pytest.mark.parametrize(
+    ("initial_error", "point"),
+    [
+        # p_d(0) = (0.2, 0.6, 0.5) m; the start p_d(0) − e0 is out of the 0.8 m reach
+        ((-1.0, -1.0, -1.0), "(1.2, 1.6, 1.5)"),
+        ((0.2, 0.6, -0.5), "(0, 0, 1)"),  # 0.906 m from joint 2: just out
+    ],
+)
+def test_unreachable_start_is_named_before_any_episode(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    initial_error: tuple[float, float, float],
+    point: str,
+) -> None:
+    text = '[task]\ntrajectory = "line"\nduration = 10.0\ninitial_error = [{}]\n'.format(
+        ", ".join(repr(x) for x in initial_error)
+    )
+    exp = taskfile.load(_write(tmp_path, text))  # a well-formed file ...
+
+    def no_episode(*args: object, **kwargs: object) -> None:
+        raise AssertionError("an episode ran before the start point was checked")
+
+    monkeypatch.setattr(experiment, "run_episode", no_episode)
+    with pytest.raises(WorkspaceError) as info:  # ... whose start cannot be reached
+        experiment.run(exp, out=tmp_path / "out")
+    message = str(info.value)
+    assert "initial point" in message
+    assert point in message
+    assert "out of reach" in message
+    assert not (tmp_path / "out").exists()
+
+
+def test_reachable_variants_are_accepted(tmp_path: Path) -> None:
+    # the paper's initial error on the elbow-down branch, a shorter line: fine
+    text = '[task]\nelbow = "down"\nduration = 3.0\ninitial_error = [0.1, 0.3, 0.25]\n'
+    exp = taskfile.load(_write(tmp_path, text))
+    assert exp.env.elbow == "down"
+    assert exp.env.duration == 3.0
+    assert exp.env.trajectory().duration == 3.0
