@@ -6,7 +6,9 @@ A task file names every knob of a run. Its tables and keys (units in brackets):
                   initial_error [m] (desired − actual at t = 0), seed
     [plant]       mode ("paper" | "mujoco" | "none"), timestep [s], uncertainty
                   (relative, plant only), payload [kg], record_every (plant steps)
-    [plant.current]  speed [m/s], sideslip [deg], attack [deg]
+    [plant.current]  speed [m/s], sideslip [deg], attack [deg] (the mean current)
+    [plant.current.gauss_markov]  tau [s], sigma [m/s], start ("stationary" | "mean"):
+                  an Ornstein–Uhlenbeck fluctuation around it (hydroarm.currents)
     [actuator]    delay [s], delay_model ("lag" | "transport"), efficiency, saturation
                   [N·m, motor side], gear_ratio, control_period [s]
     [sensor]      period [s], response_time [s], response_model ("delay" | "lag"),
@@ -34,6 +36,7 @@ from typing import Any
 
 from hydroarm.actuators import ActuatorParams
 from hydroarm.controllers import ControllerOptions, MRCGains, PIDGains
+from hydroarm.currents import GaussMarkovCurrent
 from hydroarm.observer import ObserverGains
 from hydroarm.params import ParameterError
 from hydroarm.sensors import SensorParams
@@ -176,7 +179,15 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
                 f"{at}[{table_name}] {key}", value, getattr(base, field)
             )
     plant_table = _table(doc, "plant", at)
-    current = _dataclass(CurrentConfig, _table(plant_table, "current", at), f"{at}[plant.current]")
+    current_table = dict(_table(plant_table, "current", at))
+    process = None
+    if "gauss_markov" in current_table:
+        gm = dict(_table(current_table, "gauss_markov", at))
+        current_table.pop("gauss_markov")
+        process = _dataclass(GaussMarkovCurrent, gm, f"{at}[plant.current.gauss_markov]")
+    current = _dataclass(CurrentConfig, current_table, f"{at}[plant.current]")
+    if process is not None:
+        env_values["current_process"] = process
     actuator = _dataclass(ActuatorParams, _table(doc, "actuator", at), f"{at}[actuator]")
     sensor = _dataclass(SensorParams, _table(doc, "sensor", at), f"{at}[sensor]")
     controller = _table(doc, "controller", at)
@@ -246,4 +257,8 @@ def dumps(exp: Experiment) -> str:
         lines += ["", f"[{title}]"]
         for f in dataclasses.fields(obj):
             lines.append(f"{f.name} = {fmt(getattr(obj, f.name))}")
+        if title == "plant.current" and env.current_process is not None:
+            lines += ["", "[plant.current.gauss_markov]"]
+            for f in dataclasses.fields(env.current_process):
+                lines.append(f"{f.name} = {fmt(getattr(env.current_process, f.name))}")
     return "\n".join(lines) + "\n"

@@ -36,6 +36,7 @@ from dm_env import specs
 
 from hydroarm import plant, trajectories
 from hydroarm.actuators import ActuatorDriver, ActuatorParams, configure_spec
+from hydroarm.currents import GaussMarkovCurrent, current_rng
 from hydroarm.params import ArmParams, ParameterError, Water, current_from_angles, perturb
 from hydroarm.sensors import JointSensor, SensorParams
 from hydroarm.suite.physics import ArmPhysics
@@ -76,7 +77,9 @@ class EnvConfig:
         timestep: plant timestep [s].
         uncertainty: relative parameter uncertainty of the plant only (0.1 = 10 %).
         payload: payload mass at the tool tip [kg] (0 for none).
-        current: the water current.
+        current: the water current (the mean current if ``current_process`` is set).
+        current_process: a Gauss–Markov fluctuation of the current around ``current``,
+            sampled once per control period (None: the constant current).
         actuator: actuator characteristics; its control_period is the control period.
         sensor: joint sensor characteristics.
         record_every: plant steps between recorded samples (for metrics and plots).
@@ -95,6 +98,7 @@ class EnvConfig:
     actuator: ActuatorParams = ActuatorParams()
     sensor: SensorParams = SensorParams()
     record_every: int = 10
+    current_process: GaussMarkovCurrent | None = None
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -201,6 +205,13 @@ class TrackingTask(base.Task):
         self.driver = ActuatorDriver(config.actuator)
         self.sensor = JointSensor(config.sensor, rng)
         self._limit = config.actuator.command_limit
+        self._current = (
+            None
+            if config.current_process is None
+            else config.current_process.process(
+                config.current.velocity(), config.control_period, current_rng(config.seed)
+            )
+        )
 
     def initialize_episode(self, physics: ArmPhysics) -> None:
         """Start at q0 at rest, actuators idle, sensor primed with q0."""
@@ -211,6 +222,8 @@ class TrackingTask(base.Task):
             physics.data.ctrl[:] = 0.0
         self.driver.reset()
         self.sensor.reset(self.q0)
+        if self._current is not None:
+            physics.model.opt.wind[:] = self._current.reset()
 
     def action_spec(self, physics: ArmPhysics) -> specs.BoundedArray:
         """Desired joint torques (3,) [N·m]."""
@@ -225,8 +238,15 @@ class TrackingTask(base.Task):
         return obs
 
     def before_step(self, action: np.ndarray, physics: ArmPhysics) -> None:
-        """Turn the desired joint torques into motor commands (held over the period)."""
+        """Turn the desired joint torques into motor commands (held over the period).
+
+        With a current process, the current u_k of this period goes into
+        ``model.opt.wind`` and the process advances to u_{k+1}.
+        """
         physics.set_control(self.driver.command(np.asarray(action, dtype=float)))
+        if self._current is not None:
+            physics.model.opt.wind[:] = self._current.value
+            self._current.step()
 
     def get_observation(self, physics: ArmPhysics) -> collections.OrderedDict:
         """One sensor sample and the reference at the current time."""
