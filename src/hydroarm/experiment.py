@@ -40,6 +40,15 @@ CONTROLLERS = ("mrc", "pid")
 TRANSIENT_CUTOFF = 2.0
 
 
+def transient_cutoff(env: EnvConfig) -> float:
+    """The cut-off [s] used for ``env``: :data:`TRANSIENT_CUTOFF`, or half the episode.
+
+    An episode shorter than 2 × TRANSIENT_CUTOFF has its "after cut" metrics over
+    its second half instead (so that a short run still has them).
+    """
+    return min(TRANSIENT_CUTOFF, 0.5 * env.duration)
+
+
 def make_policy(exp: Experiment, name: str) -> MRCController | PIDController:
     """The controller ``name`` ("mrc" or "pid") with the experiment's gains.
 
@@ -74,6 +83,9 @@ def make_policy(exp: Experiment, name: str) -> MRCController | PIDController:
 def episode_metrics(env: EnvConfig, ep: Episode) -> dict[str, float]:
     """The metrics of one episode (see :mod:`hydroarm.metrics`), after t = 2 s too.
 
+    The "after cut" window starts at :func:`transient_cutoff` (2 s, or the middle
+    of an episode shorter than 4 s).
+
     The observer's estimate exists at the control instants; it is interpolated
     linearly onto the plant's samples for the observer error q − q̂.
     """
@@ -86,7 +98,7 @@ def episode_metrics(env: EnvConfig, ep: Episode) -> dict[str, float]:
         ep.torque,
         ep.motor,
         env.actuator.saturation,
-        t_cut=TRANSIENT_CUTOFF,
+        t_cut=transient_cutoff(env),
     )
 
 
@@ -172,7 +184,7 @@ def _write_outputs(
     env = exp.env
     doc = {
         "task": exp.source,
-        "transient_cutoff_s": TRANSIENT_CUTOFF,
+        "transient_cutoff_s": transient_cutoff(env),
         "units": "see hydroarm.metrics: errors rad (joint) and m (task), torques N·m, time s",
         "controllers": results,
         "settings": dumps(exp),
