@@ -11,6 +11,7 @@ import pytest
 from hydroarm import experiment, taskfile
 from hydroarm.actuators import ActuatorParams
 from hydroarm.controllers import ControllerOptions, MRCGains, PIDGains
+from hydroarm.currents import GaussMarkovCurrent
 from hydroarm.kinematics import WorkspaceError
 from hydroarm.observer import ObserverGains
 from hydroarm.sensors import SensorParams
@@ -61,6 +62,7 @@ def _changed_everywhere() -> Experiment:
         uncertainty=0.05,
         payload=2.5,
         current=CurrentConfig(speed=0.3, sideslip=10.0, attack=-20.0),
+        current_process=GaussMarkovCurrent(tau=2.0, sigma=0.05, start="mean"),
         actuator=ActuatorParams(
             delay=0.12,
             delay_model="transport",
@@ -117,7 +119,8 @@ def test_dumps_then_parse_round_trips_every_knob() -> None:
         observer=ObserverGains.paper(),
     )
     changed, base = _leaves(exp), _leaves(default)
-    same = [k for k in changed if k != "source" and changed[k] == base[k]]
+    # (a knob that is None by default and set here has leaves the default lacks)
+    same = [k for k in changed if k != "source" and k in base and changed[k] == base[k]]
     assert not same, f"the round-trip experiment should change these knobs too: {same}"
     text = taskfile.dumps(exp)
     again = taskfile.parse(tomllib.loads(text), source=exp.source)
