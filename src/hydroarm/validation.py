@@ -210,6 +210,40 @@ def check_energy(arm: ArmParams, *, seconds: float = 2.0) -> CheckResult:
     )
 
 
+def check_native_callback(rng: np.random.Generator, n: int) -> CheckResult:
+    """The native C passive callback against the Python reference, every mode."""
+    from hydroarm import native
+
+    if not native.available():
+        return CheckResult(
+            f"native callback unavailable ({native.unavailable_reason()})",
+            float("nan"),
+            1e-12,
+            "relative",
+        )
+    err = 0.0
+    water = Water(current=current_from_angles(0.5, sideslip=np.pi / 4, attack=np.pi / 4))
+    try:
+        for mode in plant.MODES:
+            for payload in (None, 10.0):
+                model = plant.build_model(ArmParams.paper(payload=payload), water, mode=mode)
+                data = mujoco.MjData(model)
+                for _ in range(n):
+                    q, qd, tau = _random_state(rng)
+                    data.ctrl[:] = tau
+                    plant.install_callback(backend="python")
+                    plant.set_state(model, data, q, qd)
+                    reference = data.qacc.copy()
+                    plant.install_callback(backend="native")
+                    plant.set_state(model, data, q, qd)
+                    err = max(err, _rel(data.qacc, reference))
+    finally:
+        plant.install_callback(backend="auto")
+    return CheckResult(
+        "native C callback vs Python reference, qacc, every mode", err, 1e-12, "relative"
+    )
+
+
 CheckFn = Callable[[], CheckResult]
 
 
@@ -228,6 +262,7 @@ def checks(arm: ArmParams | None = None, *, seed: int = 0, samples: int = 20) ->
         lambda: check_forward_dynamics(arm, rng, samples),
         lambda: check_holding_torque(arm, water, rng, samples),
         check_energy_fn(arm),
+        lambda: check_native_callback(rng, max(2, samples // 4)),
     ]
 
 
