@@ -114,6 +114,65 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from hydroarm import sweeps
+
+    spec = sweeps.load_spec(args.spec)
+    with (
+        sweeps.make_executor(args.executor, args.workers, args.address) as ex,
+        tqdm(desc=spec.name, unit="episode", disable=args.quiet) as bar,
+    ):
+        res = sweeps.run_sweep(
+            spec,
+            args.out,
+            executor=ex,
+            progress=bar.update,
+            retry_failed=args.retry_failed,
+            on_total=bar.reset,
+        )
+    print(
+        f"{res.total} episodes: {res.skipped} already stored, {res.ran} run now in "
+        f"{res.wall_s:.1f} s; " + ", ".join(f"{k} {v}" for k, v in res.counts.items())
+    )
+    print(f"wrote {Path(args.out) / sweeps.STORE_NAME} and {res.csv}")
+    return 0
+
+
+def _cmd_sweep_report(args: argparse.Namespace) -> int:
+    from hydroarm import sweeps
+
+    metrics = [m for m in args.metrics.split(",") if m] if args.metrics else None
+    text, written = sweeps.write_report(args.dir, metrics=metrics, plots_dir=args.plots)
+    print(text, end="")
+    print(
+        f"wrote {Path(args.dir) / 'report.txt'} and {len(written)} plots in "
+        f"{written[0].parent if written else '-'}"
+    )
+    return 0
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from hydroarm import tuning
+
+    spec = tuning.load_spec(args.spec)
+    with (
+        tuning.make_executor(args.executor, args.workers, args.address) as ex,
+        tqdm(desc="tune", unit="episode", disable=args.quiet) as bar,
+    ):
+        results = tuning.tune(spec, args.out, executor=ex, progress=bar.update)
+    for res in results:
+        print(tuning.describe(res))
+    print(f"wrote {Path(args.out)}/best_gains.toml, tuning.json and convergence plots")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``hydroarm`` command."""
     parser = argparse.ArgumentParser(
@@ -148,7 +207,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="docs/reproduction.md", help="report file (Markdown)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser("sweep", help="run a disturbance sweep (resumable) into a folder")
+    p.add_argument("spec", help="sweep spec (TOML), e.g. tasks/sweep_current.toml")
+    p.add_argument("--out", required=True, help="results folder (sweep.sqlite, episodes.csv)")
+    _executor_args(p)
+    p.add_argument("--retry-failed", action="store_true", help="run failed episodes again")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("sweep-report", help="statistics table and plots of a sweep folder")
+    p.add_argument("dir", help="the sweep's results folder")
+    p.add_argument("--metrics", default=None, help="comma-separated metrics (spec's default)")
+    p.add_argument("--plots", default=None, help="folder for the plots (DIR/plots)")
+    p.set_defaults(func=_cmd_sweep_report)
+
+    p = sub.add_parser("tune", help="Taguchi + genetic-algorithm gain tuning on ISE (§4.2)")
+    p.add_argument("spec", help="tuning spec (TOML), e.g. tasks/tune_paper.toml")
+    p.add_argument("--out", required=True, help="folder for best_gains.toml and plots")
+    _executor_args(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_tune)
     return parser
+
+
+def _executor_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--workers", type=int, default=_default_workers(), help="worker processes (CPUs)"
+    )
+    p.add_argument("--executor", choices=("local", "ray"), default="local")
+    p.add_argument("--address", default=None, help="Ray cluster to join (default: start one)")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
