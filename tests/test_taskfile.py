@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from hydroarm import experiment, taskfile
+from hydroarm import experiment, taskfile, trajectories
 from hydroarm.actuators import ActuatorParams
 from hydroarm.controllers import ControllerOptions, MRCGains, PIDGains
 from hydroarm.currents import GaussMarkovCurrent
@@ -19,7 +19,12 @@ from hydroarm.suite import CurrentConfig, EnvConfig
 from hydroarm.taskfile import Experiment, TaskFileError
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
-TASK_FILES = sorted(TASKS.glob("*.toml"))
+#: task files: the TOML files of tasks/ that are not sweep specifications ([sweep])
+TASK_FILES = sorted(p for p in TASKS.glob("*.toml") if "sweep" not in tomllib.loads(p.read_text()))
+PAPER_DURATION = {
+    "line": trajectories.Line.paper().duration,
+    "circle": trajectories.Circle.paper().duration,
+}
 
 
 def test_there_are_task_files() -> None:
@@ -37,9 +42,11 @@ def test_every_task_file_parses(path: Path) -> None:
     exp = taskfile.load(path)
     assert isinstance(exp, Experiment)
     assert exp.source == str(path)
-    # the paper's tasks are named <trajectory>_<condition> and equal the presets
+    # the paper's tasks are named <trajectory>_<condition> and equal the presets,
+    # run over the trajectory's own duration (line 10 s, circle one turn in 20 s)
     task, condition = path.stem.split("_")
-    assert exp.env == EnvConfig.preset(task, condition)
+    preset = EnvConfig.preset(task, condition)
+    assert exp.env == dataclasses.replace(preset, duration=PAPER_DURATION[task])
     assert exp.mrc == MRCGains.paper()
     assert exp.pid == PIDGains.paper()
     assert exp.observer == ObserverGains.paper()
