@@ -1,0 +1,314 @@
+"""Benchmark of the closed loop: one MRC episode against the bare plant it runs.
+
+Run from the repository root::
+
+    PYTHONPATH=src python bench/bench_closed_loop.py [--quick] [--no-write]
+
+All figures come from this one run. It prints them, one ratio per line, and rewrites
+the section between the ``bench_closed_loop`` markers of docs/performance.md (created
+if missing; the other sections are left alone). Timings are the best of several
+interleaved repeats (the least disturbed by other load).
+
+(a) Wall time of a full closed-loop episode, ``hydroarm.episode.run_episode`` with
+    the MRC controller and its PD observer on the paper's task tasks/line_ideal.toml
+    (10 s, RK4 plant step 1 ms, control period 100 ms), environment build included.
+(b) The bare plant of that episode (the same compiled model, mode ``paper``,
+    actuators configured, the native passive callback) stepped the same number of
+    steps with ``mj_step(model, data, nstep)`` once per control period, replaying
+    the episode's motor commands: what the plant alone costs.
+(c) Where (a) goes, from a separately instrumented run: the policy (observer RK4
+    prediction; measurement correction and control law), the plant stepping (with
+    the episode's recording through ``mujoco.rollout``), the task (driver, sensor,
+    reference, reward), the environment build, and the rest (dm_control's loop,
+    the episode's bookkeeping and record arrays).
+
+The project's target is (a)/(b) ≤ 2; the figures say whether it is met.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from hydroarm import episode, experiment, native, taskfile
+from hydroarm.suite import ArmPhysics, TrackingTask, build_environment
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "performance.md"
+TASK = ROOT / "tasks" / "line_ideal.toml"
+BEGIN, END = "<!-- bench_closed_loop:begin -->", "<!-- bench_closed_loop:end -->"
+TARGET = 2.0
+
+
+def interleaved(runs: dict[str, Callable[[], float | None]], repeats: int) -> dict[str, float]:
+    """Best wall time [s] of each run over ``repeats`` rounds, after one warm-up round.
+
+    The runs are interleaved (one of each per round), so that a burst of load from
+    other processes disturbs one sample of each, not every sample of one of them. A
+    run that returns a float has timed itself (excluding its set-up).
+    """
+    best = dict.fromkeys(runs, float("inf"))
+    for round_ in range(repeats + 1):
+        for name, run in runs.items():
+            t0 = time.perf_counter()
+            timed = run()
+            elapsed = time.perf_counter() - t0 if timed is None else timed
+            if round_ > 0:
+                best[name] = min(best[name], elapsed)
+    return best
+
+
+class Clock:
+    """Accumulated wall time per name."""
+
+    def __init__(self) -> None:
+        self.total: dict[str, float] = {}
+
+    def wrap(self, name: str, fn: Callable) -> Callable:
+        """``fn`` timed into ``name``."""
+
+        def timed(*args: object, **kwargs: object) -> object:
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.total[name] = self.total.get(name, 0.0) + time.perf_counter() - t0
+
+        return timed
+
+
+class TimedPolicy:
+    """A policy proxy that times each call (the whole control step)."""
+
+    def __init__(self, policy: episode.Policy, clock: Clock) -> None:
+        self._policy = policy
+        self._call = clock.wrap("policy", policy.__call__)
+        self.reset = clock.wrap("policy", policy.reset)
+
+    def __call__(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        return self._call(obs)
+
+    @property
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._policy.estimate
+
+
+def episode_run(exp: taskfile.Experiment) -> Callable[[], None]:
+    """(a) One full episode, uninstrumented."""
+
+    def run() -> None:
+        episode.run_episode(exp.env, experiment.make_policy(exp, "mrc"))
+
+    return run
+
+
+def instrumented_run(exp: taskfile.Experiment, clocks: list[Clock]) -> Callable[[], float]:
+    """(c) One full episode with its parts timed; appends its Clock to ``clocks``."""
+
+    def run() -> float:
+        clock = Clock()
+        policy = experiment.make_policy(exp, "mrc")
+        policy.observer.predict = clock.wrap("observer RK4", policy.observer.predict)
+        saved = {
+            (ArmPhysics, "step"): ArmPhysics.step,
+            (TrackingTask, "before_step"): TrackingTask.before_step,
+            (TrackingTask, "get_observation"): TrackingTask.get_observation,
+            (TrackingTask, "get_reward"): TrackingTask.get_reward,
+            (episode, "build_environment"): episode.build_environment,
+        }
+        names = {
+            (ArmPhysics, "step"): "plant",
+            (TrackingTask, "before_step"): "task",
+            (TrackingTask, "get_observation"): "task",
+            (TrackingTask, "get_reward"): "task",
+            (episode, "build_environment"): "build",
+        }
+        try:
+            for (owner, attr), fn in saved.items():
+                setattr(owner, attr, clock.wrap(names[owner, attr], fn))
+            t0 = time.perf_counter()
+            episode.run_episode(exp.env, TimedPolicy(policy, clock))  # type: ignore[arg-type]
+            elapsed = time.perf_counter() - t0
+        finally:
+            for (owner, attr), fn in saved.items():
+                setattr(owner, attr, fn)
+        clock.total["episode"] = elapsed
+        clocks.append(clock)
+        return elapsed
+
+    return run
+
+
+def bare_plant_run(exp: taskfile.Experiment, motor_commands: np.ndarray) -> Callable[[], float]:
+    """(b) The episode's plant alone: nstep mj_step per control period, timed."""
+    env, task = build_environment(exp.env)
+    model = env.physics.model.ptr
+    nstep = round(exp.env.control_period / exp.env.timestep)
+    data = mujoco.MjData(model)
+
+    def run() -> float:
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = task.q0
+        mujoco.mj_forward(model, data)
+        t0 = time.perf_counter()
+        for ctrl in motor_commands:
+            data.ctrl[:] = ctrl
+            mujoco.mj_step(model, data, nstep)
+        elapsed = time.perf_counter() - t0
+        if not np.all(np.isfinite(data.qpos)):
+            raise RuntimeError("the bare plant diverged")
+        return elapsed
+
+    return run
+
+
+def main() -> int:
+    """Run the benchmark, print the figures and update docs/performance.md."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--no-write", action="store_true", help="do not touch the docs")
+    args = parser.parse_args()
+    repeats = 1 if args.quick else 5
+    load_before = _load()
+
+    exp = taskfile.load(TASK)
+    env = exp.env
+    periods = round(env.duration / env.control_period)
+    nstep = round(env.control_period / env.timestep)
+    steps = periods * nstep
+    ep, _ = episode.run_episode(env, experiment.make_policy(exp, "mrc"))  # warm-up, commands
+    if len(ep.motor_command) != periods:
+        raise RuntimeError(f"expected {periods} control periods, got {len(ep.motor_command)}")
+    backend = "native" if native.available() else "Python (native unavailable)"
+
+    clocks: list[Clock] = []
+    best = interleaved(
+        {
+            "episode": episode_run(exp),
+            "bare": bare_plant_run(exp, ep.motor_command),
+            "instrumented": instrumented_run(exp, clocks),
+        },
+        repeats,
+    )
+    t_ep, t_bare = best["episode"], best["bare"]
+    # the breakdown of the least disturbed instrumented run (warm-up excluded)
+    clock = min(clocks[1:], key=lambda c: c.total["episode"]).total
+    t_inst = clock["episode"]
+    t_obs = clock.get("observer RK4", 0.0)
+    t_policy = clock.get("policy", 0.0)
+    t_plant = clock.get("plant", 0.0)
+    t_task = clock.get("task", 0.0)
+    t_build = clock.get("build", 0.0)
+    t_rest = t_inst - t_policy - t_plant - t_task - t_build
+    ratio = t_ep / t_bare
+    ratio_loop = (t_ep - t_build) / t_bare
+    rtf = env.duration / t_ep
+
+    def row(name: str, seconds: float) -> str:
+        return (
+            f"| {name} | {seconds * 1e3:.1f} | {seconds / periods * 1e3:.3f} "
+            f"| {100 * seconds / t_inst:.1f} % |"
+        )
+
+    lines = [
+        f"Task `tasks/line_ideal.toml`: {env.duration:g} s, plant step {env.timestep * 1e3:g} ms "
+        f"(RK4, mode `{env.mode}`), control period {env.control_period * 1e3:g} ms: "
+        f"{periods} control periods, {steps} plant steps; MRC with its PD observer "
+        f"({exp.options.substeps} RK4 substeps per period); passive callback: {backend}.",
+        "",
+        "### (a), (b) Episode against the bare plant",
+        "",
+        "| run | wall [s] | real-time factor |",
+        "|---|---:|---:|",
+        f"| (a) closed-loop episode (`run_episode`, build included) | {t_ep:.3f} | {rtf:.1f} |",
+        f"| (b) bare plant, `mj_step` × {nstep} per period, {periods} periods | {t_bare:.3f} "
+        f"| {env.duration / t_bare:.1f} |",
+        "",
+        f"Ratio (a)/(b): **{ratio:.1f}** (target ≤ {TARGET:g}: "
+        f"{'met' if ratio <= TARGET else 'not met'}); without the environment build "
+        f"{ratio_loop:.1f}. Real-time factor = simulated s / wall s.",
+        "",
+        "### (c) Where the episode's time goes (instrumented run)",
+        "",
+        "| part | total [ms] | per control period [ms] | share |",
+        "|---|---:|---:|---:|",
+        row("policy: observer RK4 prediction", t_obs),
+        row("policy: correction and control law (3.2)", t_policy - t_obs),
+        row("plant stepping (`mujoco.rollout`, recording)", t_plant),
+        row("task: driver, sensor, reference, reward", t_task),
+        row("environment build (model compile)", t_build),
+        row("rest: dm_control loop, bookkeeping, records", t_rest),
+        f"| **episode** | {t_inst * 1e3:.1f} | {t_inst / periods * 1e3:.3f} | 100 % |",
+        "",
+        f"The plant inside the episode costs {t_plant / t_bare:.2f}× the bare `mj_step` "
+        f"loop (the recording rollout and its state copies); the policy alone is "
+        f"{t_policy / t_bare:.1f}× the bare plant.",
+    ]
+    ratios = [
+        f"episode / bare plant (a)/(b): {ratio:.2f} (target <= {TARGET:g}: "
+        f"{'met' if ratio <= TARGET else 'not met'})",
+        f"episode without build / bare plant: {ratio_loop:.2f}",
+        f"real-time factor of the episode (simulated s / wall s): {rtf:.2f}",
+        f"real-time factor of the bare plant: {env.duration / t_bare:.2f}",
+        f"policy / episode: {t_policy / t_inst:.3f}",
+        f"observer RK4 / policy: {t_obs / t_policy:.3f}",
+        f"plant stepping / episode: {t_plant / t_inst:.3f}",
+        f"rest (task, build, bookkeeping) / episode: {(t_task + t_build + t_rest) / t_inst:.3f}",
+        f"plant stepping in the episode / bare plant: {t_plant / t_bare:.2f}",
+    ]
+
+    header = [
+        "## Closed-loop benchmark (`bench/bench_closed_loop.py`)",
+        "",
+        f"Measured {time.strftime('%Y-%m-%d')} in one run: {platform.platform()}, "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"mujoco {mujoco.__version__}{', quick run' if args.quick else ''}. Best of "
+        f"{repeats} interleaved repeats; load average before / after: {load_before} / "
+        f"{_load()}.",
+        "",
+    ]
+    section = "\n".join([BEGIN, *header, *lines, END])
+    print("\n".join(header + lines))
+    print()
+    print("\n".join(ratios))
+    if not args.no_write:
+        write_section(section)
+        print(f"\nupdated {DOC.relative_to(ROOT)}")
+    return 0
+
+
+def _load() -> str:
+    """The 1-minute load average, formatted."""
+    try:
+        return f"{os.getloadavg()[0]:.2f}"
+    except OSError:
+        return "n/a"
+
+
+def write_section(section: str) -> None:
+    """Replace the bench_closed_loop section of docs/performance.md (or append it)."""
+    if DOC.exists():
+        text = DOC.read_text()
+    else:
+        text = "# Performance\n\nFigures written by the benchmark scripts in bench/.\n"
+    pattern = re.compile(re.escape(BEGIN) + r".*?" + re.escape(END), re.DOTALL)
+    if pattern.search(text):
+        text = pattern.sub(lambda _: section, text)
+    else:
+        text = text.rstrip("\n") + "\n\n" + section + "\n"
+    DOC.parent.mkdir(parents=True, exist_ok=True)
+    tmp = DOC.with_suffix(".md.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, DOC)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
