@@ -1,0 +1,80 @@
+"""Tuning: orthogonal arrays, spec errors, determinism across executors, outputs."""
+
+import itertools
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hydroarm import taskfile, tuning
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("factors, runs", [(2, 9), (4, 9), (6, 27), (9, 27), (13, 27), (14, 81)])
+def test_orthogonal_arrays_are_balanced_pairwise(factors, runs):
+    arr = tuning.orthogonal_array(factors)
+    assert arr.shape == (runs, factors)
+    for a, b in itertools.combinations(range(factors), 2):
+        pairs = np.zeros((3, 3), dtype=int)
+        np.add.at(pairs, (arr[:, a], arr[:, b]), 1)
+        assert np.all(pairs == runs // 9)
+
+
+def _spec(
+    tmp_path, gains="K_P = [0.5, 50.0]\nK_D = [0.1, 20.0]\n", tune="popsize = 2\nmaxiter = 1\n"
+):
+    path = tmp_path / "tune.toml"
+    path.write_text(
+        f'[tune]\ncontrollers = ["mrc"]\nseed = 3\n{tune}'
+        f'[[scenario]]\ntask = "{ROOT / "tasks" / "line_ideal.toml"}"\n'
+        'set = { "task.duration" = 0.3 }\n'
+        f"[gains.mrc]\n{gains}"
+    )
+    return path
+
+
+def test_shipped_spec_parses():
+    spec = tuning.load_spec(ROOT / "tasks" / "tune_paper.toml")
+    assert spec.controllers == ("mrc", "pid")
+    assert len(spec.ranges["mrc"]) == 6 and len(spec.ranges["pid"]) == 9
+
+
+@pytest.mark.parametrize(
+    "gains, tune, message",
+    [
+        ("K_P = [0.5, 50.0]\n", "", r"\[gains.mrc\] K_D: range"),
+        ("K_P = [5.0, 1.0]\nK_D = [0.1, 1.0]\n", "", "empty range"),
+        ("K_P = [0.0, 1.0]\nK_D = [0.1, 1.0]\n", "", "must be a finite number > 0"),
+        ("K_Q = [1.0, 2.0]\n", "", "unknown gain 'K_Q'"),
+        ("K_P = [1.0, 2.0]\nK_D = [0.1, 1.0]\n", "generations = 3\n", "unknown key 'generations'"),
+        ("K_P = [1.0, 2.0]\nK_D = [0.1, 1.0]\n", "maxiter = 0\n", "maxiter: an integer >= 1"),
+    ],
+)
+def test_bad_tuning_specs(tmp_path, gains, tune, message):
+    with pytest.raises(tuning.TuningError, match=message):
+        tuning.load_spec(_spec(tmp_path, gains, tune))
+
+
+def test_deterministic_on_every_executor_and_writes_a_task_fragment(tmp_path):
+    spec = tuning.load_spec(_spec(tmp_path))
+    with tuning.make_executor("local", 1) as ex:
+        a = tuning.tune(spec, tmp_path / "a", executor=ex)
+    with tuning.make_executor("local", 2) as ex:
+        b = tuning.tune(spec, tmp_path / "b", executor=ex)
+    assert a == b
+    r = a[0]
+    assert len(r.taguchi_objective) == 27 and len(r.history) >= 1
+    assert r.best_objective <= min(r.taguchi_objective)
+    # each GA bracket is centred (in log) on the factor's best Taguchi level
+    for f, ((lo, hi), bl) in enumerate(zip(r.brackets, r.best_levels, strict=True)):
+        assert lo < hi and bl in (0, 1, 2)
+        assert np.sqrt(lo * hi) == pytest.approx(r.levels[f][bl], rel=1e-9)
+    text = (tmp_path / "a" / "best_gains.toml").read_text()
+    frag = tomllib.loads(text)
+    base = tomllib.loads((ROOT / "tasks" / "line_ideal.toml").read_text())
+    base["controller"]["mrc"] = frag["controller"]["mrc"]
+    exp = taskfile.parse(base)
+    np.testing.assert_allclose(exp.mrc.K_P, r.best_gains["K_P"], rtol=1e-5)
+    assert (tmp_path / "a" / "convergence_mrc.png").stat().st_size > 1000
