@@ -19,8 +19,13 @@ from hydroarm.suite import CurrentConfig, EnvConfig
 from hydroarm.taskfile import Experiment, TaskFileError
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
-#: task files: the TOML files of tasks/ that are not sweep specifications ([sweep])
-TASK_FILES = sorted(p for p in TASKS.glob("*.toml") if "sweep" not in tomllib.loads(p.read_text()))
+#: the top-level tables of a task file
+TASK_TABLES = {"task", "plant", "actuator", "sensor", "controller", "observer"}
+#: task files: the TOML files of tasks/ made of those tables only (tasks/ also holds
+#: other specifications, e.g. sweeps ([sweep], [axes]) and tuning ([tune]))
+TASK_FILES = sorted(
+    p for p in TASKS.glob("*.toml") if set(tomllib.loads(p.read_text())) <= TASK_TABLES
+)
 PAPER_DURATION = {
     "line": trajectories.Line.paper().duration,
     "circle": trajectories.Circle.paper().duration,
