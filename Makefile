@@ -36,6 +36,8 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/bench_plant.py
+	$(PY) bench/bench_closed_loop.py
+	$(PY) bench/bench_sweeps.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests bench

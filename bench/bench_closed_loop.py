@@ -28,6 +28,7 @@ The project's target is (a)/(b) ≤ 2; the figures say whether it is met.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import re
@@ -189,16 +190,21 @@ def main() -> int:
         raise RuntimeError(f"expected {periods} control periods, got {len(ep.motor_command)}")
     backend = "native" if native.available() else "Python (native unavailable)"
 
+    fast = dataclasses.replace(
+        exp, options=dataclasses.replace(exp.options, observer_integrator="mujoco")
+    )
     clocks: list[Clock] = []
     best = interleaved(
         {
             "episode": episode_run(exp),
+            "episode_mujoco_observer": episode_run(fast),
             "bare": bare_plant_run(exp, ep.motor_command),
             "instrumented": instrumented_run(exp, clocks),
         },
         repeats,
     )
     t_ep, t_bare = best["episode"], best["bare"]
+    t_fast = best["episode_mujoco_observer"]
     # the breakdown of the least disturbed instrumented run (warm-up excluded)
     clock = min(clocks[1:], key=lambda c: c.total["episode"]).total
     t_inst = clock["episode"]
@@ -231,6 +237,11 @@ def main() -> int:
         f"| (a) closed-loop episode (`run_episode`, build included) | {t_ep:.3f} | {rtf:.1f} |",
         f"| (b) bare plant, `mj_step` × {nstep} per period, {periods} periods | {t_bare:.3f} "
         f"| {env.duration / t_bare:.1f} |",
+        f'| (a\') episode, observer integrated by MuJoCo (`observer_integrator = "mujoco"`) '
+        f"| {t_fast:.3f} | {env.duration / t_fast:.1f} |",
+        "",
+        f"Ratio (a')/(b): **{t_fast / t_bare:.1f}**: the same RK4 on the same equations "
+        "(tests hold the two observers equal to 1e-10 rad), run natively.",
         "",
         f"Ratio (a)/(b): **{ratio:.1f}** (target ≤ {TARGET:g}: "
         f"{'met' if ratio <= TARGET else 'not met'}); without the environment build "
@@ -256,6 +267,7 @@ def main() -> int:
         f"episode / bare plant (a)/(b): {ratio:.2f} (target <= {TARGET:g}: "
         f"{'met' if ratio <= TARGET else 'not met'})",
         f"episode without build / bare plant: {ratio_loop:.2f}",
+        f"episode with the MuJoCo-integrated observer / bare plant: {t_fast / t_bare:.2f}",
         f"real-time factor of the episode (simulated s / wall s): {rtf:.2f}",
         f"real-time factor of the bare plant: {env.duration / t_bare:.2f}",
         f"policy / episode: {t_policy / t_inst:.3f}",

@@ -42,7 +42,15 @@ import numpy as np
 
 from hydroarm._checks import vector
 from hydroarm.dynamics import AnalyticModel
-from hydroarm.observer import Diag, GainsMixin, ObserverGains, PDObserver, diagonal
+from hydroarm.observer import (
+    INTEGRATORS,
+    Diag,
+    GainsMixin,
+    Integrator,
+    ObserverGains,
+    PDObserver,
+    diagonal,
+)
 from hydroarm.params import ParameterError
 
 OBSERVATION_KEYS = ("time", "joint_pos", "q_ref", "qd_ref", "qdd_ref")
@@ -133,6 +141,7 @@ class _ObserverController:
         measurement_delay: int = 0,
         structure: Structure = "reference",
         observer_init: ObserverInit = "measurement",
+        observer_integrator: Integrator = "analytic",
     ) -> None:
         if observer_init not in OBSERVER_INITS:
             raise ParameterError(
@@ -160,6 +169,7 @@ class _ObserverController:
             actuator_lag=actuator_lag,
             measurement_delay=measurement_delay,
             correct_model=structure == "luenberger",
+            integrator=observer_integrator,
         )
         self._last_time: float | None = None
         self._saturated = np.zeros(3, dtype=bool)
@@ -230,6 +240,8 @@ class MRCController(_ObserverController):
             (2.7), the default) or "luenberger"; see the module docstring.
         observer_init: start the estimate at the first "measurement" (at rest) or
             at the "reference" q_d(0).
+        observer_integrator: "analytic" or "mujoco" (see
+            :class:`~hydroarm.observer.PDObserver`).
     """
 
     def __init__(
@@ -245,6 +257,7 @@ class MRCController(_ObserverController):
         measurement_delay: int = 0,
         structure: Structure = "reference",
         observer_init: ObserverInit = "measurement",
+        observer_integrator: Integrator = "analytic",
     ) -> None:
         super().__init__(
             model,
@@ -256,6 +269,7 @@ class MRCController(_ObserverController):
             measurement_delay=measurement_delay,
             structure=structure,
             observer_init=observer_init,
+            observer_integrator=observer_integrator,
         )
         self.gains = gains
         self._KP = np.array(gains.K_P)
@@ -293,6 +307,7 @@ class PIDController(_ObserverController):
         structure: where the observer's PD term acts; see the module docstring.
         observer_init: start the estimate at the first "measurement" or at the
             "reference" q_d(0).
+        observer_integrator: "analytic" or "mujoco".
         anti_windup: if True, the integral is not updated on a joint whose command
             was clipped at the previous sample (conditional integration); the paper
             has none, so the default is False.
@@ -312,6 +327,7 @@ class PIDController(_ObserverController):
         measurement_delay: int = 0,
         structure: Structure = "reference",
         observer_init: ObserverInit = "measurement",
+        observer_integrator: Integrator = "analytic",
     ) -> None:
         super().__init__(
             model,
@@ -323,6 +339,7 @@ class PIDController(_ObserverController):
             measurement_delay=measurement_delay,
             structure=structure,
             observer_init=observer_init,
+            observer_integrator=observer_integrator,
         )
         self.gains = gains
         self.anti_windup = bool(anti_windup)
@@ -370,6 +387,8 @@ class ControllerOptions:
         substeps: RK4 steps of the observer per control period.
         pid_anti_windup: conditional integration in the PID.
         observer_init: where the estimate starts, "measurement" or "reference".
+        observer_integrator: "analytic" (RK4 of the analytic model, the default) or
+            "mujoco" (MuJoCo's RK4 on the same equations, at native speed).
     """
 
     structure: Structure = "reference"
@@ -378,6 +397,7 @@ class ControllerOptions:
     substeps: int = 5
     pid_anti_windup: bool = False
     observer_init: ObserverInit = "measurement"
+    observer_integrator: Integrator = "analytic"
 
     def __post_init__(self) -> None:
         if self.observer_init not in OBSERVER_INITS:
@@ -388,3 +408,8 @@ class ControllerOptions:
             raise ParameterError(f"structure must be one of {STRUCTURES}, got {self.structure!r}")
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ParameterError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+        if self.observer_integrator not in INTEGRATORS:
+            raise ParameterError(
+                f"observer_integrator must be one of {INTEGRATORS}, "
+                f"got {self.observer_integrator!r}"
+            )

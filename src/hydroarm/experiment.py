@@ -64,6 +64,7 @@ def make_policy(exp: Experiment, name: str) -> MRCController | PIDController:
         substeps=opt.substeps,
         structure=opt.structure,
         observer_init=opt.observer_init,
+        observer_integrator=opt.observer_integrator,
         actuator_lag=env.actuator.delay
         if opt.model_actuator_lag and env.actuator.delay_model == "lag"
         else 0.0,

@@ -40,15 +40,19 @@ import math
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Self
+from typing import Any, Literal, Self
 
+import mujoco
 import numpy as np
 
+from hydroarm import plant
 from hydroarm._checks import vector
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.params import ParameterError
 
 Diag = tuple[float, float, float]
+Integrator = Literal["analytic", "mujoco"]
+INTEGRATORS: tuple[str, ...] = ("analytic", "mujoco")
 
 
 def diagonal(name: str, value: object, *, allow_zero: bool = False) -> Diag:
@@ -144,6 +148,11 @@ class PDObserver:
             drives the model; if False the model runs on the input torque alone and
             the correction is for the caller to apply to the plant (the paper's
             (2.7) reading, see :mod:`hydroarm.controllers`).
+        integrator: how the model is integrated between samples: "analytic" (RK4
+            of :meth:`AnalyticModel.step_rk4`) or "mujoco" (MuJoCo's RK4 at the same
+            step on a ``paper``-mode model of the same arm and water, whose equations
+            are the analytic model's to round-off: the same method on the same
+            equations, at native speed).
     """
 
     def __init__(
@@ -156,8 +165,11 @@ class PDObserver:
         actuator_lag: float = 0.0,
         measurement_delay: int = 0,
         correct_model: bool = True,
+        integrator: Integrator = "analytic",
     ) -> None:
         period = float(period)
+        if integrator not in INTEGRATORS:
+            raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
         if not (math.isfinite(actuator_lag) and actuator_lag >= 0.0):
             raise ParameterError(f"actuator_lag must be >= 0 s, got {actuator_lag!r}")
         if int(measurement_delay) != measurement_delay or measurement_delay < 0:
@@ -174,6 +186,18 @@ class PDObserver:
         self.substeps = int(substeps)
         self.actuator_lag = float(actuator_lag)
         self.correct_model = bool(correct_model)
+        self.integrator = integrator
+        self._mj: tuple[mujoco.MjModel, mujoco.MjData] | None = None
+        if integrator == "mujoco":
+            mj_model = plant.build_model(
+                model.arm,
+                model.water,
+                mode="paper",
+                timestep=self.period / self.substeps,
+                integrator="RK4",
+                gravity=model.gravity,
+            )
+            self._mj = (mj_model, mujoco.MjData(mj_model))
         self.measurement_delay = int(measurement_delay)
         self._history: deque[np.ndarray] = deque(maxlen=self.measurement_delay + 1)
         self._tau_applied = np.zeros(3)
@@ -228,9 +252,19 @@ class PDObserver:
             else:
                 applied = self._tau_applied = command
             drive = applied + self._corr if self.correct_model else applied
-            q, qd = self.model.step_rk4(q, qd, drive, dt)
+            q, qd = self._step(q, qd, drive, dt)
         self._q, self._qd = q, qd
         self._history.append(q.copy())
+
+    def _step(
+        self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        if self._mj is None:
+            return self.model.step_rk4(q, qd, tau, dt)
+        m, d = self._mj
+        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
+        mujoco.mj_step(m, d)
+        return d.qpos.copy(), d.qvel.copy()
 
     @property
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
