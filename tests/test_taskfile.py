@@ -100,6 +100,7 @@ def _changed_everywhere() -> Experiment:
         substeps=3,
         pid_anti_windup=True,
         observer_init="reference",
+        observer_integrator="mujoco",
     )
     return Experiment(
         env=env,
