@@ -70,7 +70,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise UsageError(f"--video must name an .mp4 file, got {args.video}")
     env = exp.env
     periods = int(round(env.duration / env.control_period)) * len(controllers)
-    frames = int(env.duration * 20) + 1 if args.video else 0
+    frames = int(env.duration * 20) if args.video else 0  # 20 frames per simulated second
     with tqdm(
         total=periods + frames * len(controllers),
         desc=Path(args.task).stem,
@@ -247,12 +247,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from hydroarm.kinematics import WorkspaceError
     from hydroarm.params import ParameterError
+    from hydroarm.video import RenderError
 
     try:
         return int(args.func(args))
     except (UsageError, WorkspaceError, ParameterError) as exc:
         print(f"hydroarm: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except RenderError as exc:
+        # the machine cannot render or encode: not the user's input, but no traceback
+        print(f"hydroarm: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("hydroarm: interrupted", file=sys.stderr)
         return 130

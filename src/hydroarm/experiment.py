@@ -211,8 +211,8 @@ def _write_outputs(
         for key in keep:
             arrays[f"{name}_{key}"] = getattr(ep, key)
     np.savez_compressed(staging / "trajectory.npz", **arrays)
-    where = f"{env.task}, {'ideal' if env.mode == 'paper' and env.payload == 0 else 'disturbed'}"
-    title = f"{Path(exp.source).stem or env.task} ({where} reading)"
+    names = " vs ".join(plots.controller_label(n) for n in episodes)
+    title = f"{Path(exp.source).stem or env.task}: {names}"
     plots.plot_joint_errors(episodes, staging / "joint_errors.png", title=title)
     plots.plot_task_errors(episodes, staging / "task_errors.png", title=title)
     plots.plot_path_3d(episodes, staging / "path_3d.png", title=title)
@@ -238,10 +238,12 @@ def _write_video(
 ) -> None:
     from hydroarm import video
 
-    panes = [
-        video.render_frames(models[name], ep.time, ep.q, progress=progress)
-        for name, ep in episodes.items()
-    ]
+    panes = []
+    for name, ep in episodes.items():
+        pane = video.render_frames(models[name], ep.time, ep.q, progress=progress)
+        # a strip along the top in the controller's colour of the figures
+        pane[:, :8] = np.array(plots.controller_rgb(name), dtype=np.uint8)
+        panes.append(pane)
     frames = np.concatenate(panes, axis=2) if len(panes) > 1 else panes[0]
     video.write_video(path, frames)
 

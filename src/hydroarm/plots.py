@@ -62,6 +62,17 @@ def _style(name: str) -> tuple[str, str]:
     return _CTRL_STYLE.get(name, ("tab:gray", name))
 
 
+def controller_label(name: str) -> str:
+    """The legend label of controller ``name`` ("mrc", "pid")."""
+    return _style(name)[1]
+
+
+def controller_rgb(name: str) -> tuple[int, int, int]:
+    """The figures' colour of controller ``name`` as 8-bit RGB (for video panes)."""
+    r, g, b = matplotlib.colors.to_rgb(_style(name)[0])
+    return (round(255 * r), round(255 * g), round(255 * b))
+
+
 def plot_joint_errors(episodes: dict, path: str | os.PathLike[str], *, title: str) -> None:
     """Joint tracking errors q_d − q and observer errors q − q̂ (Figs 3, 6, 9)."""
     fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
