@@ -31,40 +31,18 @@ import argparse
 import dataclasses
 import os
 import platform
-import re
 import time
 from collections.abc import Callable, Mapping
-from pathlib import Path
 
 import mujoco
 import numpy as np
+from perfdoc import DOC, ROOT, interleaved, load_average, write_section
 
 from hydroarm import episode, experiment, native, taskfile
 from hydroarm.suite import ArmPhysics, TrackingTask, build_environment
 
-ROOT = Path(__file__).resolve().parents[1]
-DOC = ROOT / "docs" / "performance.md"
 TASK = ROOT / "tasks" / "line_ideal.toml"
-BEGIN, END = "<!-- bench_closed_loop:begin -->", "<!-- bench_closed_loop:end -->"
 TARGET = 2.0
-
-
-def interleaved(runs: dict[str, Callable[[], float | None]], repeats: int) -> dict[str, float]:
-    """Best wall time [s] of each run over ``repeats`` rounds, after one warm-up round.
-
-    The runs are interleaved (one of each per round), so that a burst of load from
-    other processes disturbs one sample of each, not every sample of one of them. A
-    run that returns a float has timed itself (excluding its set-up).
-    """
-    best = dict.fromkeys(runs, float("inf"))
-    for round_ in range(repeats + 1):
-        for name, run in runs.items():
-            t0 = time.perf_counter()
-            timed = run()
-            elapsed = time.perf_counter() - t0 if timed is None else timed
-            if round_ > 0:
-                best[name] = min(best[name], elapsed)
-    return best
 
 
 class Clock:
@@ -178,7 +156,7 @@ def main() -> int:
     parser.add_argument("--no-write", action="store_true", help="do not touch the docs")
     args = parser.parse_args()
     repeats = 1 if args.quick else 5
-    load_before = _load()
+    load_before = load_average()
 
     exp = taskfile.load(TASK)
     env = exp.env
@@ -284,42 +262,17 @@ def main() -> int:
         f"{os.cpu_count()} cores, Python {platform.python_version()}, "
         f"mujoco {mujoco.__version__}{', quick run' if args.quick else ''}. Best of "
         f"{repeats} interleaved repeats; load average before / after: {load_before} / "
-        f"{_load()}.",
+        f"{load_average()}.",
         "",
     ]
-    section = "\n".join([BEGIN, *header, *lines, END])
+    section = "\n".join([*header, *lines])
     print("\n".join(header + lines))
     print()
     print("\n".join(ratios))
     if not args.no_write:
-        write_section(section)
+        write_section("bench_closed_loop", section)
         print(f"\nupdated {DOC.relative_to(ROOT)}")
     return 0
-
-
-def _load() -> str:
-    """The 1-minute load average, formatted."""
-    try:
-        return f"{os.getloadavg()[0]:.2f}"
-    except OSError:
-        return "n/a"
-
-
-def write_section(section: str) -> None:
-    """Replace the bench_closed_loop section of docs/performance.md (or append it)."""
-    if DOC.exists():
-        text = DOC.read_text()
-    else:
-        text = "# Performance\n\nFigures written by the benchmark scripts in bench/.\n"
-    pattern = re.compile(re.escape(BEGIN) + r".*?" + re.escape(END), re.DOTALL)
-    if pattern.search(text):
-        text = pattern.sub(lambda _: section, text)
-    else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
-    DOC.parent.mkdir(parents=True, exist_ok=True)
-    tmp = DOC.with_suffix(".md.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, DOC)
 
 
 if __name__ == "__main__":

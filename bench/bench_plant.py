@@ -21,42 +21,20 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import re
 import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import mujoco
 import numpy as np
 from mujoco import rollout
+from perfdoc import DOC, ROOT, interleaved, load_average, write_section
 
 from hydroarm import native, plant
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.params import ArmParams, Water, perturb
 
-ROOT = Path(__file__).resolve().parents[1]
-DOC = ROOT / "docs" / "performance.md"
-BEGIN, END = "<!-- bench_plant:begin -->", "<!-- bench_plant:end -->"
 WATER = Water().with_current(0.5, sideslip=0.4, attack=0.1)
-
-
-def interleaved(runs: dict[str, Callable[[], float | None]], repeats: int) -> dict[str, float]:
-    """Best wall time [s] of each run over ``repeats`` rounds, after one warm-up round.
-
-    The runs are interleaved (one of each per round), so that a burst of load from
-    other processes on the machine disturbs one sample of each, not every sample of
-    one of them. A run that returns a float has timed itself (excluding its set-up).
-    """
-    best = dict.fromkeys(runs, float("inf"))
-    for round_ in range(repeats + 1):
-        for name, run in runs.items():
-            t0 = time.perf_counter()
-            timed = run()
-            elapsed = time.perf_counter() - t0 if timed is None else timed
-            if round_ > 0:
-                best[name] = min(best[name], elapsed)
-    return best
 
 
 def stepper(model: mujoco.MjModel, callback: object, nstep: int) -> Callable[[], None]:
@@ -145,7 +123,7 @@ def main() -> int:
     scale = 0.2 if args.quick else 1.0
     repeats = 3 if args.quick else 7
     rng = np.random.default_rng(0)
-    load_before = _load()
+    load_before = load_average()
 
     if not native.available():
         print(f"native callback unavailable: {native.unavailable_reason()}", file=sys.stderr)
@@ -276,43 +254,18 @@ def main() -> int:
         f"mujoco {mujoco.__version__}, "
         f"OPENBLAS_CORETYPE={os.environ.get('OPENBLAS_CORETYPE', '(unset)')}"
         f"{', quick run' if args.quick else ''}. Best of {repeats} interleaved repeats; "
-        f"load average before / after: {load_before} / {_load()} (other processes share "
+        f"load average before / after: {load_before} / {load_average()} (other processes share "
         "the cores: a load above 0 lowers the threaded speed-up).",
         "",
     ]
-    section = "\n".join([BEGIN, *header, *lines, END])
+    section = "\n".join([*header, *lines])
     print("\n".join(header + lines))
     print()
     print("\n".join(ratios))
     if not args.no_write:
-        write_section(section)
+        write_section("bench_plant", section)
         print(f"\nupdated {DOC.relative_to(ROOT)}")
     return 0
-
-
-def _load() -> str:
-    """The 1-minute load average, formatted."""
-    try:
-        return f"{os.getloadavg()[0]:.2f}"
-    except OSError:
-        return "n/a"
-
-
-def write_section(section: str) -> None:
-    """Replace the bench_plant section of docs/performance.md (or append it)."""
-    if DOC.exists():
-        text = DOC.read_text()
-    else:
-        text = "# Performance\n\nFigures written by the benchmark scripts in bench/.\n"
-    pattern = re.compile(re.escape(BEGIN) + r".*?" + re.escape(END), re.DOTALL)
-    if pattern.search(text):
-        text = pattern.sub(lambda _: section, text)
-    else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
-    DOC.parent.mkdir(parents=True, exist_ok=True)
-    tmp = DOC.with_suffix(".md.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, DOC)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,62 @@
+"""What the benchmark scripts share: interleaved timing and their docs/performance.md sections."""
+
+from __future__ import annotations
+
+import os
+import re
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "performance.md"
+
+
+def interleaved(runs: dict[str, Callable[[], float | None]], repeats: int) -> dict[str, float]:
+    """Best wall time [s] of each run over ``repeats`` rounds, after one warm-up round.
+
+    The runs are interleaved (one of each per round), so that a burst of load from
+    other processes on the machine disturbs one sample of each, not every sample of
+    one of them. A run that returns a float has timed itself (excluding its set-up).
+    """
+    best = dict.fromkeys(runs, float("inf"))
+    for round_ in range(repeats + 1):
+        for name, run in runs.items():
+            t0 = time.perf_counter()
+            timed = run()
+            elapsed = time.perf_counter() - t0 if timed is None else timed
+            if round_ > 0:
+                best[name] = min(best[name], elapsed)
+    return best
+
+
+def load_average() -> str:
+    """The 1-minute load average, formatted."""
+    try:
+        return f"{os.getloadavg()[0]:.2f}"
+    except OSError:
+        return "n/a"
+
+
+def markers(name: str) -> tuple[str, str]:
+    """The begin and end markers of benchmark ``name``'s section."""
+    return f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+
+
+def write_section(name: str, body: str) -> None:
+    """Replace benchmark ``name``'s section of docs/performance.md (or append it)."""
+    begin, end = markers(name)
+    section = f"{begin}\n{body}\n{end}"
+    if DOC.exists():
+        text = DOC.read_text()
+    else:
+        text = "# Performance\n\nFigures written by the benchmark scripts in bench/.\n"
+    pattern = re.compile(re.escape(begin) + r".*?" + re.escape(end), re.DOTALL)
+    if pattern.search(text):
+        text = pattern.sub(lambda _: section, text)
+    else:
+        text = text.rstrip("\n") + "\n\n" + section + "\n"
+    DOC.parent.mkdir(parents=True, exist_ok=True)
+    tmp = DOC.with_suffix(".md.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, DOC)
