@@ -418,7 +418,7 @@ def gains_toml(results: Sequence[TuneResult], spec: TuneSpec) -> str:
     for r in results:
         lines += ["", f"[controller.{r.controller}]  # objective {r.best_objective:.6g}"]
         for g, v in r.best_gains.items():
-            lines.append(f"{g} = [{', '.join(f'{x:.6g}' for x in v)}]")
+            lines.append(f"{g} = [{', '.join(repr(float(x)) for x in v)}]")
     return "\n".join(lines) + "\n"
 
 
