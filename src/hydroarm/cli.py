@@ -103,7 +103,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     with tqdm(desc="reproduce", unit="episode", disable=args.quiet) as bar:
         text = reproduction.generate(
-            tasks_dir=Path(args.tasks), progress=bar.update, set_total=bar.reset
+            tasks_dir=Path(args.tasks),
+            tuned=Path(args.tuned) if args.tuned else None,
+            progress=bar.update,
+            set_total=bar.reset,
         )
     out = Path(args.out)
     from hydroarm.outputs import atomic_path
@@ -205,6 +208,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--tasks", default="tasks", help="folder of the paper's task files")
     p.add_argument("--out", default="docs/reproduction.md", help="report file (Markdown)")
+    p.add_argument(
+        "--tuned",
+        default="tasks/tuned_gains.toml",
+        help="gains from `hydroarm tune` to run the tasks with too (skipped if absent)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce)
 

@@ -14,6 +14,7 @@ import dataclasses
 import datetime
 import platform
 import time
+import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -21,6 +22,7 @@ import mujoco
 import numpy as np
 
 from hydroarm import experiment, taskfile
+from hydroarm.controllers import MRCGains, PIDGains
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.episode import DivergedError, run_episode
 from hydroarm.params import Water
@@ -233,6 +235,34 @@ def _summary(res: dict[str, dict[str, Outcome]], where: str) -> str:
     )
 
 
+def _tuned_section(
+    tuned: Path | None, res: dict[str, dict[str, Outcome]] | None, exp: Experiment
+) -> list[str]:
+    if res is None or tuned is None:
+        return []
+    g = with_gains(exp, tuned)
+
+    def diag(v: tuple[float, ...]) -> str:
+        return "diag(" + ", ".join(f"{x:.4g}" for x in v) + ")"
+
+    return [
+        "## 6. With gains tuned on this plant (Taguchi + GA, §4.2)",
+        "",
+        f"The gains of `{tuned}`, written by `hydroarm tune tasks/tune_paper.toml` "
+        "(procedure and run: `docs/tuning.md`): MRC K_P = "
+        f"{diag(g.mrc.K_P)}, K_D = {diag(g.mrc.K_D)}; PID K_P = {diag(g.pid.K_P)}, "
+        f"K_I = {diag(g.pid.K_I)}, K_D = {diag(g.pid.K_D)}; everything else as in "
+        "section 1 (the paper's settings).",
+        "",
+        *_results_table(res),
+        "",
+        *_claims_table(res),
+        "",
+        _summary(res, "with the tuned gains"),
+        "",
+    ]
+
+
 # --- analytic stability checks ---------------------------------------------------------------
 
 
@@ -308,13 +338,36 @@ def _pid_sampling(exp: Experiment) -> list[str]:
 # --- the report ------------------------------------------------------------------------------
 
 
+def with_gains(exp: Experiment, path: Path) -> Experiment:
+    """``exp`` with the ``[controller.mrc]`` / ``[controller.pid]`` gains of a TOML file.
+
+    Such a file is what ``hydroarm tune`` writes (``best_gains.toml``).
+    """
+    doc = tomllib.loads(path.read_text())
+    ctrl = doc.get("controller", {})
+    return dataclasses.replace(
+        exp,
+        mrc=MRCGains.from_mapping(ctrl.get("mrc", exp.mrc.as_dict())),
+        pid=PIDGains.from_mapping(ctrl.get("pid", exp.pid.as_dict())),
+    )
+
+
 def generate(
     *,
     tasks_dir: Path = Path("tasks"),
+    tuned: Path | None = None,
     progress: Callable[[int], None] | None = None,
     set_total: Callable[[int], None] | None = None,
 ) -> str:
-    """Run everything and return the Markdown report."""
+    """Run everything and return the Markdown report.
+
+    Args:
+        tasks_dir: folder of the paper's task files.
+        tuned: a gains file from ``hydroarm tune``; if given (and present), the four
+            tasks are run with those gains too (section 6).
+        progress: called with 1 per episode.
+        set_total: called once with the number of episodes.
+    """
     started = time.perf_counter()
     tick = progress or (lambda _n: None)
     base = {name: taskfile.load(tasks_dir / f"{name}.toml") for name in TASK_FILES}
@@ -349,7 +402,8 @@ def generate(
             ),
         ),
     ]
-    total = 2 * (len(TASK_FILES) * 2 + len(variants) * 2)
+    use_tuned = tuned is not None and tuned.exists()
+    total = 2 * (len(TASK_FILES) * (3 if use_tuned else 2) + len(variants) * 2)
     if set_total is not None:
         set_total(total)
 
@@ -358,6 +412,11 @@ def generate(
     for knob, value, change in variants:
         sens.append((knob, value, _run(change(line_ideal), tick), _run(change(line_dist), tick)))
     fixed = {name: _run(working(exp), tick) for name, exp in base.items()}
+    tuned_res = (
+        {name: _run(with_gains(exp, tuned), tick) for name, exp in base.items()}
+        if use_tuned
+        else None
+    )
 
     w = working(line_ideal)
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
@@ -444,6 +503,7 @@ def generate(
         "",
         _summary(fixed, "in this setting"),
         "",
+        *_tuned_section(tuned, tuned_res, base["line_ideal"]),
         "## 5. Readings of the paper used here",
         "",
         "Each is a knob of the task files; the reasons are in `docs/errata.md`.",
