@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.hydroarm-installed
 export MUJOCO_GL ?= osmesa
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup demo compare reproduce test bench lint format clean
+.PHONY: setup demo compare reproduce test test-ray bench lint format clean
 
 setup: $(STAMP)
 
@@ -33,6 +33,11 @@ reproduce: $(STAMP)
 test: $(STAMP)
 	$(VENV)/bin/ruff check src tests bench
 	$(PY) -m pytest -q
+
+# the Ray executor's tests need the optional extra (a large download): not in `make test`
+test-ray: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[ray,test]'
+	$(PY) -m pytest -q tests/test_sweeps.py -k ray -rs
 
 bench: $(STAMP)
 	$(PY) bench/bench_plant.py
