@@ -246,7 +246,7 @@ def _tuned_section(
         return "diag(" + ", ".join(f"{x:.4g}" for x in v) + ")"
 
     return [
-        "## 6. With gains tuned on this plant (Taguchi + GA, §4.2)",
+        "## 5. With gains tuned on this plant (Taguchi + GA, §4.2)",
         "",
         f"The gains of `{tuned}`, written by `hydroarm tune tasks/tune_paper.toml` "
         "(procedure and run: `docs/tuning.md`): MRC K_P = "
@@ -364,7 +364,7 @@ def generate(
     Args:
         tasks_dir: folder of the paper's task files.
         tuned: a gains file from ``hydroarm tune``; if given (and present), the four
-            tasks are run with those gains too (section 6).
+            tasks are run with those gains too (section 5).
         progress: called with 1 per episode.
         set_total: called once with the number of episodes.
     """
@@ -504,7 +504,7 @@ def generate(
         _summary(fixed, "in this setting"),
         "",
         *_tuned_section(tuned, tuned_res, base["line_ideal"]),
-        "## 5. Readings of the paper used here",
+        "## 6. Readings of the paper used here",
         "",
         "Each is a knob of the task files; the reasons are in `docs/errata.md`.",
         "",
