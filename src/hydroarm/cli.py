@@ -210,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="docs/reproduction.md", help="report file (Markdown)")
     p.add_argument(
         "--tuned",
-        default="tasks/tuned_gains.toml",
+        default="docs/tuning/best_gains.toml",
         help="gains from `hydroarm tune` to run the tasks with too (skipped if absent)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
