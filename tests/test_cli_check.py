@@ -42,3 +42,17 @@ def test_compare_paper_mode_agrees_and_writes_plot(tmp_path) -> None:  # type: i
     assert out.stat().st_size > 10_000
     assert not list(tmp_path.glob(".c.*"))  # no temporary file left behind
     assert np.all(np.isfinite(comp.analytic))
+
+
+def test_outputs_get_the_usual_permissions(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import os
+
+    from hydroarm.outputs import atomic_path
+
+    target = tmp_path / "x.txt"
+    with atomic_path(target) as tmp:
+        tmp.write_text("hello")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.read_text() == "hello"
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
