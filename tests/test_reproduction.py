@@ -77,3 +77,13 @@ def test_with_gains_applies_a_tune_output(tmp_path: Path) -> None:
     assert exp.mrc.K_P == (1.0, 2.0, 3.0) and exp.mrc.K_D == (4.0, 5.0, 6.0)
     assert exp.pid.K_P == (7.0, 8.0, 9.0)
     assert exp.pid.K_I == (3.0, 5.0, 8.0)  # not in the file: Table 2
+
+
+def test_tuned_task_file_uses_the_tuning_output() -> None:
+    root = Path(__file__).parents[1]
+    tuned = taskfile.load(root / "tasks" / "tuned" / "line_disturbed.toml")
+    paper = taskfile.load(TASKS / "line_disturbed.toml")
+    expected = reproduction.with_gains(paper, root / "docs" / "tuning" / "best_gains.toml")
+    assert tuned.mrc == expected.mrc and tuned.pid == expected.pid
+    assert tuned.env == paper.env and tuned.observer == paper.observer
+    assert tuned.mrc != paper.mrc
