@@ -127,7 +127,24 @@ def _observation(
 
 
 class _ObserverController:
-    """What both controllers share: observer, torque limit, sample timing."""
+    """What both controllers share: observer, torque limit, sample timing.
+
+    Args:
+        model: the model the observer (and the MRC law) carries.
+        observer_gains: L, L_D of the observer.
+        torque_limit: joint-side torque limit (3,) or scalar [N·m].
+        period: control and measurement period [s].
+        substeps: RK4 steps of the observer per period.
+        actuator_lag: actuator time constant the observer models [s]
+            (:class:`~hydroarm.observer.PDObserver`).
+        measurement_delay: sensor latency the observer compensates [samples].
+        structure: where the observer's PD term acts, "reference" (the paper's
+            (2.7), the default) or "luenberger"; see the module docstring.
+        observer_init: start the estimate at the first "measurement" (at rest) or
+            at the "reference" q_d(0).
+        observer_integrator: "analytic" or "mujoco" (see
+            :class:`~hydroarm.observer.PDObserver`).
+    """
 
     def __init__(
         self,
@@ -135,8 +152,8 @@ class _ObserverController:
         observer_gains: ObserverGains,
         *,
         torque_limit: np.ndarray | float,
-        period: float,
-        substeps: int,
+        period: float = 0.1,
+        substeps: int = 5,
         actuator_lag: float = 0.0,
         measurement_delay: int = 0,
         structure: Structure = "reference",
@@ -230,18 +247,11 @@ class MRCController(_ObserverController):
         gains: K_P, K_D of (3.2).
         observer_gains: L, L_D of the observer.
         torque_limit: joint-side torque limit (3,) or scalar [N·m], e.g.
-            :attr:`hydroarm.actuators.ActuatorParams.joint_torque_limit`.
-        period: control and measurement period [s].
-        substeps: RK4 steps of the observer per period.
-        actuator_lag: actuator time constant the observer models [s]
-            (:class:`~hydroarm.observer.PDObserver`).
-        measurement_delay: sensor latency the observer compensates [samples].
-        structure: where the observer's PD term acts, "reference" (the paper's
-            (2.7), the default) or "luenberger"; see the module docstring.
-        observer_init: start the estimate at the first "measurement" (at rest) or
-            at the "reference" q_d(0).
-        observer_integrator: "analytic" or "mujoco" (see
-            :class:`~hydroarm.observer.PDObserver`).
+            :attr:`hydroarm.actuators.ActuatorParams.command_limit`.
+        **options: the shared keyword options of the observer and its use
+            (``period``, ``substeps``, ``actuator_lag``, ``measurement_delay``,
+            ``structure``, ``observer_init``, ``observer_integrator``), documented
+            in :class:`_ObserverController`.
     """
 
     def __init__(
@@ -251,26 +261,9 @@ class MRCController(_ObserverController):
         observer_gains: ObserverGains,
         *,
         torque_limit: np.ndarray | float,
-        period: float = 0.1,
-        substeps: int = 5,
-        actuator_lag: float = 0.0,
-        measurement_delay: int = 0,
-        structure: Structure = "reference",
-        observer_init: ObserverInit = "measurement",
-        observer_integrator: Integrator = "analytic",
+        **options: Any,
     ) -> None:
-        super().__init__(
-            model,
-            observer_gains,
-            torque_limit=torque_limit,
-            period=period,
-            substeps=substeps,
-            actuator_lag=actuator_lag,
-            measurement_delay=measurement_delay,
-            structure=structure,
-            observer_init=observer_init,
-            observer_integrator=observer_integrator,
-        )
+        super().__init__(model, observer_gains, torque_limit=torque_limit, **options)
         self.gains = gains
         self._KP = np.array(gains.K_P)
         self._KD = np.array(gains.K_D)
@@ -300,17 +293,10 @@ class PIDController(_ObserverController):
         observer_gains: L, L_D of the observer (the same as the MRC's, §4.2).
         model: the model the observer runs (the PID law itself uses none).
         torque_limit: joint-side torque limit (3,) or scalar [N·m].
-        period: control and measurement period [s].
-        substeps: RK4 steps of the observer per period.
-        actuator_lag: actuator time constant the observer models [s].
-        measurement_delay: sensor latency the observer compensates [samples].
-        structure: where the observer's PD term acts; see the module docstring.
-        observer_init: start the estimate at the first "measurement" or at the
-            "reference" q_d(0).
-        observer_integrator: "analytic" or "mujoco".
         anti_windup: if True, the integral is not updated on a joint whose command
             was clipped at the previous sample (conditional integration); the paper
             has none, so the default is False.
+        **options: the shared keyword options, as for :class:`MRCController`.
     """
 
     def __init__(
@@ -320,27 +306,10 @@ class PIDController(_ObserverController):
         model: AnalyticModel,
         *,
         torque_limit: np.ndarray | float,
-        period: float = 0.1,
-        substeps: int = 5,
         anti_windup: bool = False,
-        actuator_lag: float = 0.0,
-        measurement_delay: int = 0,
-        structure: Structure = "reference",
-        observer_init: ObserverInit = "measurement",
-        observer_integrator: Integrator = "analytic",
+        **options: Any,
     ) -> None:
-        super().__init__(
-            model,
-            observer_gains,
-            torque_limit=torque_limit,
-            period=period,
-            substeps=substeps,
-            actuator_lag=actuator_lag,
-            measurement_delay=measurement_delay,
-            structure=structure,
-            observer_init=observer_init,
-            observer_integrator=observer_integrator,
-        )
+        super().__init__(model, observer_gains, torque_limit=torque_limit, **options)
         self.gains = gains
         self.anti_windup = bool(anti_windup)
         self._KP = np.array(gains.K_P)
