@@ -41,3 +41,17 @@ def test_render_failure_is_reported_without_traceback(
     assert "OpenGL" in err and "Traceback" not in err
     # nothing half-written: the folder holds no result and no staging folder
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_environment_errors_name_table_and_key(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for text, expected in (
+        ("[plant]\ntimestep = -1.0\n", "[plant] timestep"),
+        ('[task]\ntrajectory = "square"\n', "[task] trajectory"),
+        ("[task]\nduration = 0.0\n", "[task] duration"),
+    ):
+        path = tmp_path / "bad.toml"
+        path.write_text(text)
+        assert cli.main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+        assert expected in capsys.readouterr().err

@@ -204,7 +204,13 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
     try:
         env = EnvConfig(current=current, actuator=actuator, sensor=sensor, **env_values)
     except (ParameterError, ValueError) as exc:
-        raise TaskFileError(f"{at}{exc}") from exc
+        # name the table and key where the message starts with an environment field
+        message = str(exc)
+        for table, keys in (("task", _TASK_KEYS), ("plant", _PLANT_KEYS)):
+            for key, field in keys.items():
+                if message.startswith(f"{field} "):
+                    message = f"[{table}] {key}{message[len(field) :]}"
+        raise TaskFileError(f"{at}{message}") from exc
     return Experiment(env=env, mrc=mrc, pid=pid, observer=observer, options=options, source=source)
 
 
