@@ -281,3 +281,16 @@ def test_analytic_model_rejects_bad_states() -> None:
         model.step_rk4(ok, [0.0, np.nan, 0.0], ok, 1e-3)
     with pytest.raises(StateError, match=r"^q "):
         model.potential_energy("not a state")  # type: ignore[arg-type]
+
+
+def test_mass_matrix_and_bias_equal_the_separate_calls() -> None:
+    from hydroarm.dynamics import AnalyticModel
+    from hydroarm.params import ArmParams, Water
+
+    model = AnalyticModel(ArmParams.paper(), Water(current=(0.2, -0.1, 0.3)))
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q, qd = rng.normal(size=3), rng.normal(size=3)
+        M, bias = model.mass_matrix_and_bias(q, qd)
+        np.testing.assert_allclose(M, model.mass_matrix(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(bias, model.bias(q, qd), rtol=0, atol=1e-12)

@@ -280,8 +280,8 @@ class MRCController(_ObserverController):
         q_hat, qd_hat = self.observer.estimate
         self._estimate = (q_hat, qd_hat)
         e, ed = q_ref - q_hat, qd_ref - qd_hat
-        M = self.model.mass_matrix(q_hat)
-        tau = M @ (qdd_ref + self._KP * e + self._KD * ed) + self.model.bias(q_hat, qd_hat)
+        M, bias = self.model.mass_matrix_and_bias(q_hat, qd_hat)
+        tau = M @ (qdd_ref + self._KP * e + self._KD * ed) + bias
         return self._step_out(tau)
 
 

@@ -239,9 +239,14 @@ class AnalyticModel:
         q, qd, tau = vector("q", q, 3), vector("qd", qd, 3), vector("tau", tau, 3)
         return self._forward(q, qd, tau)
 
-    def _forward(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        # one batched pass: three unit accelerations at rest in still water give M's
-        # columns, the fourth row is the full bias at (q, q̇)
+    def mass_matrix_and_bias(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """M(q) (3, 3) [kg·m²] and C q̇ + D q̇ + g (3,) [N·m] from one batched pass."""
+        q, qd = vector("q", q, 3), vector("qd", qd, 3)
+        return self._mass_and_bias(q, qd)
+
+    def _mass_and_bias(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # three unit accelerations at rest in still water give M's columns, the
+        # fourth row is the full bias at (q, q̇)
         qds = np.zeros((4, 3))
         qds[3] = qd
         qdds = np.zeros((4, 3))
@@ -249,7 +254,11 @@ class AnalyticModel:
         terms = np.array([[1.0, 0.0, 0.0, 0.0]] * 3 + [[1.0, 1.0, 1.0, 1.0]])
         out = self._rnea(q, qds, qdds, terms)
         M = out[:3].T
-        return np.linalg.solve(0.5 * (M + M.T), tau - out[3])
+        return 0.5 * (M + M.T), out[3]
+
+    def _forward(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        M, bias = self._mass_and_bias(q, qd)
+        return np.linalg.solve(M, tau - bias)
 
     def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """½ q̇ᵀ M(q) q̇ [J], the added mass's kinetic energy included (still water)."""
