@@ -439,7 +439,10 @@ def generate(
         "MuJoCo's own fluid model (mode `mujoco`). The ideal condition runs on the plant "
         "whose hydrodynamics equal the controller's model (mode `paper`). Initial "
         "task-space error (0.1, 0.3, 0.25) m (desired − actual). Metrics: task error "
-        "‖p_d − p‖ sampled every 10 ms; motor torque is the command on the motor side.",
+        "‖p_d − p‖ sampled every 10 ms; motor torque is the command on the motor side. "
+        "The runs are deterministic for their seeds, but those whose loops are unstable "
+        "are chaotic: their third digits change with floating-point round-off (a "
+        "different order of operations in the model).",
         "",
         "## 1. With the paper's settings",
         "",
