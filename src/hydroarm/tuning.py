@@ -150,7 +150,7 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
         TuningError: unreadable, not TOML, or an unknown or bad key (named).
     """
     from hydroarm import taskfile
-    from hydroarm.sweeps import _flatten, _set_key
+    from hydroarm.sweeps.spec import _flatten, _set_key
 
     path = Path(path)
     try:

@@ -1,0 +1,125 @@
+"""Disturbance sweeps: grid and Monte Carlo runs of task files, stored as they finish.
+
+A sweep spec (``tasks/sweep_*.toml``) names a base task file, axes, replicates and
+controllers::
+
+    [sweep]
+    base = "line_disturbed.toml"   # task file, relative to the spec
+    controllers = ["mrc", "pid"]   # default: both
+    replicates = 3                 # seeds per grid point (default 1)
+    seed = 1                       # the spec seed every episode seed derives from
+    metrics = ["task_ise"]         # shown by sweep-report (default: a standard set)
+
+    [set]                          # fixed overrides of the base (dotted task-file keys)
+    "task.duration" = 10.0
+
+    [axes]
+    current_speed = [0.0, 0.5, 1.0]                     # a list of values (grid)
+    current_direction = { start = 0.0, stop = 270.0, num = 4 }  # linspace (grid)
+    payload = { distribution = "uniform", low = 0.0, high = 10.0, bins = 5 }  # Monte Carlo
+
+An axis is an alias from :data:`ALIASES` or any dotted task-file key
+(``"plant.payload"``, ``"controller.pid.K_P"``). List and linspace axes span a
+full grid; a distribution axis draws a fresh value for every replicate
+(distributions: :data:`DISTRIBUTIONS`). Episodes are the product grid point ×
+replicate × controller.
+
+Seeds: replicate r of a spec seeded s runs with the episode seed
+``SeedSequence(s, spawn_key=(r, 0))`` (plant uncertainty, sensor noise and the
+Gauss–Markov current) and draws distribution axis i from
+``SeedSequence(s, spawn_key=(r, 1 + i))``. The same seed is used at every grid
+point and for both controllers (common random numbers: differences between axis
+values and controllers are not masked by different noise realisations). Results
+depend only on the spec, never on the executor or the worker count.
+
+Store: ``DIR/sweep.sqlite`` (WAL journal; one transaction per finished episode;
+the episode key is the primary key, so a re-run skips what is stored) and
+``DIR/episodes.csv`` (exported at the end, or with :func:`export_csv`). Schema::
+
+    meta(key TEXT PRIMARY KEY, value TEXT)   -- spec, fingerprint, axes, metrics
+    episodes(
+        key TEXT PRIMARY KEY,  -- JSON {"controller", "replicate", axis: value...}
+        idx INTEGER UNIQUE,    -- position in the expanded episode list
+        controller TEXT, replicate INTEGER, seed INTEGER,
+        params TEXT,           -- JSON {axis: value}
+        status TEXT,           -- "ok" | "diverged" | "failed"
+        reason TEXT,           -- why it diverged or failed ("" when ok)
+        metrics TEXT,          -- JSON {metric: value} (hydroarm.metrics; {} unless ok)
+        wall_s REAL, worker TEXT, finished_at TEXT)
+"""
+
+from hydroarm.sweeps.executors import (
+    Executor,
+    LocalExecutor,
+    RayExecutor,
+    make_executor,
+    run_task,
+)
+from hydroarm.sweeps.report import (
+    ReportRow,
+    format_report,
+    load_results,
+    report_rows,
+    write_report,
+)
+from hydroarm.sweeps.spec import (
+    ALIASES,
+    CONTROLLERS,
+    DEFAULT_METRICS,
+    DISTRIBUTIONS,
+    STATUSES,
+    Axis,
+    EpisodeTask,
+    SweepError,
+    SweepSpec,
+    episode_key,
+    episode_seed,
+    expand,
+    fingerprint,
+    load_spec,
+    parse_spec,
+)
+from hydroarm.sweeps.store import (
+    CSV_NAME,
+    STORE_NAME,
+    Store,
+    SweepResult,
+    export_csv,
+    open_store,
+    run_sweep,
+)
+
+__all__ = [
+    "ALIASES",
+    "Axis",
+    "CONTROLLERS",
+    "CSV_NAME",
+    "DEFAULT_METRICS",
+    "DISTRIBUTIONS",
+    "EpisodeTask",
+    "Executor",
+    "LocalExecutor",
+    "RayExecutor",
+    "ReportRow",
+    "STATUSES",
+    "STORE_NAME",
+    "Store",
+    "SweepError",
+    "SweepResult",
+    "SweepSpec",
+    "episode_key",
+    "episode_seed",
+    "expand",
+    "export_csv",
+    "fingerprint",
+    "format_report",
+    "load_results",
+    "load_spec",
+    "make_executor",
+    "open_store",
+    "parse_spec",
+    "report_rows",
+    "run_sweep",
+    "run_task",
+    "write_report",
+]

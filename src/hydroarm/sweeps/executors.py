@@ -1,0 +1,245 @@
+"""Running episodes: one episode in a worker, local process pool and Ray executors."""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import socket
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from hydroarm.sweeps.spec import EpisodeTask, SweepError
+
+# --- one episode (runs in a worker) -------------------------------------------------------
+
+
+def run_task(task: EpisodeTask) -> dict[str, Any]:
+    """Run one episode; never raises for a diverged or failed episode.
+
+    Returns:
+        A dict with status ("ok" | "diverged" | "failed"), reason, metrics,
+        wall_s [s] and worker (host:pid).
+    """
+    os.environ.setdefault("MUJOCO_GL", "osmesa")
+    from hydroarm import experiment, taskfile
+    from hydroarm.episode import DivergedError, run_episode
+
+    t0 = time.perf_counter()
+    status, reason, metrics = "ok", "", {}
+    try:
+        exp = taskfile.parse(task.doc)
+        ep, _ = run_episode(exp.env, experiment.make_policy(exp, task.controller))
+        metrics = experiment.episode_metrics(exp.env, ep)
+        bad = sorted(k for k, v in metrics.items() if not math.isfinite(v))
+        if bad:
+            status, reason = "diverged", f"non-finite metrics: {', '.join(bad)}"
+    except DivergedError as exc:
+        status, reason = "diverged", str(exc)
+    except Exception as exc:  # noqa: BLE001 - recorded, the sweep goes on
+        status, reason = "failed", f"{type(exc).__name__}: {exc}"
+    return {
+        "status": status,
+        "reason": reason,
+        "metrics": {k: float(v) for k, v in metrics.items()} if status == "ok" else {},
+        "wall_s": time.perf_counter() - t0,
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+    }
+
+
+# --- executors -------------------------------------------------------------------
+
+
+class Executor:
+    """Runs a picklable function over items; results in completion or input order."""
+
+    def imap_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple]:
+        """Yield (item, fn(item)) as each finishes."""
+        raise NotImplementedError
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
+        """[fn(item) for item in items], computed by the workers, in input order."""
+        items = list(items)
+        out: dict[int, Any] = {}
+        for (i, _), res in self.imap_unordered(_Indexed(fn), list(enumerate(items))):
+            out[i] = res
+        return [out[i] for i in range(len(items))]
+
+    def __call__(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
+        """A ``map``-like callable (for ``scipy.optimize.differential_evolution(workers=)``)."""
+        return self.map(fn, items)
+
+    def close(self) -> None:
+        """Release the workers."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class _Indexed:
+    """fn on the second element of (index, item) (picklable)."""
+
+    def __init__(self, fn: Callable[[Any], Any]) -> None:
+        self.fn = fn
+
+    def __call__(self, pair: tuple[int, Any]) -> Any:
+        return self.fn(pair[1])
+
+
+class LocalExecutor(Executor):
+    """A process pool (spawn context: every worker imports hydroarm and builds its models).
+
+    With ``workers == 1`` the episodes run in this process, one after another.
+
+    Args:
+        workers: number of worker processes, >= 1.
+    """
+
+    def __init__(self, workers: int = 1) -> None:
+        if workers < 1:
+            raise SweepError(f"--workers must be >= 1, got {workers}")
+        self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=multiprocessing.get_context("spawn")
+        )
+
+    def imap_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple]:
+        """Yield (item, fn(item)) as each finishes; a dead worker's item is retried once."""
+        if self.workers == 1:
+            for item in items:
+                yield item, fn(item)
+            return
+        if self._pool is None:
+            self._pool = self._new_pool()
+        attempts = [0] * len(items)
+        pending = {self._pool.submit(fn, it): i for i, it in enumerate(items)}
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    i = pending.pop(fut)
+                    try:
+                        res = fut.result()
+                    except BrokenProcessPool:
+                        # a worker died (segfault, OOM kill): new pool, resubmit what is left
+                        attempts[i] += 1
+                        redo = [i] + [j for j in pending.values()]
+                        pending.clear()
+                        self._pool.shutdown(wait=False, cancel_futures=True)
+                        self._pool = self._new_pool()
+                        for j in redo:
+                            if attempts[j] > 1:
+                                yield items[j], _WorkerDied()
+                            else:
+                                pending[self._pool.submit(fn, items[j])] = j
+                        break
+                    yield items[i], res
+        finally:
+            if pending and self._pool is not None:
+                for fut in pending:
+                    fut.cancel()
+
+    def close(self) -> None:
+        """Shut the pool down (cancelling what has not started)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class _WorkerDied:
+    """Marker result: the worker process died (twice) on this item."""
+
+    def __init__(self, reason: str = "the worker process died") -> None:
+        self.reason = reason
+
+
+class RayExecutor(Executor):
+    """Ray tasks on an existing cluster (``address``) or a local one bound to 127.0.0.1.
+
+    Args:
+        workers: CPUs of the local cluster (ignored when joining one).
+        address: a cluster address ("auto", "ray://host:10001", "host:6379").
+    """
+
+    def __init__(self, workers: int = 1, address: str | None = None) -> None:
+        try:
+            import ray
+        except ImportError as exc:
+            raise SweepError(
+                "--executor ray needs Ray: pip install 'hydroarm[ray]' (or pip install ray)"
+            ) from exc
+        self._ray = ray
+        self._started = False
+        if not ray.is_initialized():
+            env = {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "osmesa")}
+            if os.environ.get("PYTHONPATH"):
+                env["PYTHONPATH"] = os.environ["PYTHONPATH"]
+            if address:
+                ray.init(address=address, runtime_env={"env_vars": env}, log_to_driver=False)
+            else:
+                ray.init(
+                    num_cpus=workers,
+                    include_dashboard=False,
+                    _node_ip_address="127.0.0.1",
+                    runtime_env={"env_vars": env},
+                    log_to_driver=False,
+                    configure_logging=False,
+                )
+            self._started = True
+        self._remote: dict[int, Any] = {}
+
+    def imap_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple]:
+        """Yield (item, fn(item)) as each Ray task finishes."""
+        ray = self._ray
+        remote = ray.remote(num_cpus=1, max_retries=1)(_call)
+        fn_ref = ray.put(fn)
+        refs = {remote.remote(fn_ref, it): i for i, it in enumerate(items)}
+        try:
+            while refs:
+                ready, _ = ray.wait(list(refs), num_returns=1)
+                for ref in ready:
+                    i = refs.pop(ref)
+                    try:
+                        res = ray.get(ref)
+                    except ray.exceptions.RayError as exc:
+                        res = _WorkerDied(repr(exc))
+                    yield items[i], res
+        finally:
+            for ref in refs:
+                ray.cancel(ref, force=True)
+
+    def close(self) -> None:
+        """Shut down the local cluster if this executor started it."""
+        if self._started:
+            self._ray.shutdown()
+            self._started = False
+
+
+def _call(fn: Callable[[Any], Any], item: Any) -> Any:
+    return fn(item)
+
+
+def make_executor(kind: str = "local", workers: int = 1, address: str | None = None) -> Executor:
+    """The executor ``kind`` ("local" or "ray").
+
+    Raises:
+        SweepError: unknown kind, workers < 1, or Ray missing.
+    """
+    if workers < 1:
+        raise SweepError(f"--workers must be >= 1, got {workers}")
+    if kind == "local":
+        if address:
+            raise SweepError("--address is for --executor ray")
+        return LocalExecutor(workers)
+    if kind == "ray":
+        return RayExecutor(workers, address)
+    raise SweepError(f"--executor must be 'local' or 'ray', got {kind!r}")

@@ -1,0 +1,422 @@
+"""Sweep specs: axes, seeds and the expanded list of episodes (see :mod:`hydroarm.sweeps`)."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import tomllib
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hydroarm.params import ParameterError
+
+#: Axis aliases → the task-file keys they set (all keys get the same value).
+ALIASES: dict[str, tuple[str, ...]] = {
+    "current_speed": ("plant.current.speed",),
+    "current_direction": ("plant.current.sideslip",),
+    "current_attack": ("plant.current.attack",),
+    "current_tau": ("plant.current.gauss_markov.tau",),
+    "current_sigma": ("plant.current.gauss_markov.sigma",),
+    "payload": ("plant.payload",),
+    "uncertainty": ("plant.uncertainty",),
+    "delay": ("actuator.delay",),
+    "noise": ("sensor.noise_mean", "sensor.noise_std"),
+    "noise_std": ("sensor.noise_std",),
+    "noise_mean": ("sensor.noise_mean",),
+    "mode": ("plant.mode",),
+    "trajectory": ("task.trajectory",),
+}
+
+#: Distributions of Monte Carlo axes and their parameters.
+DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
+    "uniform": ("low", "high"),
+    "loguniform": ("low", "high"),
+    "normal": ("mean", "std"),
+    "choice": ("values",),
+}
+
+#: Metrics the report shows by default (hydroarm.metrics names).
+DEFAULT_METRICS = ("task_ise", "task_rms_after_cut", "joint_ise", "motor_rms")
+
+STATUSES = ("ok", "diverged", "failed")
+_TOP = ("sweep", "set", "axes")
+_SWEEP_KEYS = ("base", "controllers", "replicates", "seed", "metrics", "name")
+CONTROLLERS = ("mrc", "pid")
+
+
+class SweepError(ParameterError):
+    """A sweep spec or output folder that cannot be used; the message names the key."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Axis:
+    """One sweep axis.
+
+    Attributes:
+        name: as written in the spec (an alias or a dotted task-file key).
+        keys: the task-file keys it sets.
+        values: grid values (empty for a distribution axis).
+        distribution: the distribution's name ("" for a grid axis).
+        params: the distribution's parameters.
+        bins: report bins of a distribution axis.
+    """
+
+    name: str
+    keys: tuple[str, ...]
+    values: tuple[Any, ...] = ()
+    distribution: str = ""
+    params: tuple[tuple[str, Any], ...] = ()
+    bins: int = 5
+
+    def draw(self, rng: np.random.Generator) -> Any:
+        """One value of a distribution axis."""
+        p = dict(self.params)
+        if self.distribution == "uniform":
+            return float(rng.uniform(p["low"], p["high"]))
+        if self.distribution == "loguniform":
+            return float(math.exp(rng.uniform(math.log(p["low"]), math.log(p["high"]))))
+        if self.distribution == "normal":
+            return float(rng.normal(p["mean"], p["std"]))
+        values = p["values"]
+        return values[int(rng.integers(len(values)))]
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSpec:
+    """A parsed sweep spec.
+
+    Attributes:
+        base: the base task document (parsed TOML, with ``[set]`` applied).
+        base_path: the base task file.
+        axes: the axes, in spec order.
+        controllers: controller names.
+        replicates: replicates per grid point.
+        seed: the spec seed.
+        metrics: metrics for the report.
+        name: a label (the spec's stem by default).
+        text: the spec's source text.
+    """
+
+    base: Mapping[str, Any]
+    base_path: str
+    axes: tuple[Axis, ...]
+    controllers: tuple[str, ...]
+    replicates: int
+    seed: int
+    metrics: tuple[str, ...]
+    name: str
+    text: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeTask:
+    """One episode of a sweep: picklable, self-contained.
+
+    Attributes:
+        index: position in the expanded list.
+        key: unique key (JSON of controller, replicate and axis values).
+        controller: "mrc" or "pid".
+        replicate: replicate number.
+        seed: the episode seed (written into ``task.seed``).
+        params: axis name → value.
+        doc: the complete task document to run.
+    """
+
+    index: int
+    key: str
+    controller: str
+    replicate: int
+    seed: int
+    params: Mapping[str, Any]
+    doc: Mapping[str, Any]
+
+
+# --- spec parsing ------------------------------------------------------------------
+
+
+def _set_key(doc: dict[str, Any], dotted: str, value: Any) -> None:
+    parts = dotted.split(".")
+    node = doc
+    for part in parts[:-1]:
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise SweepError(f"{dotted}: {part!r} is not a table in the task file")
+        node = child
+    node[parts[-1]] = value
+
+
+def _number(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise SweepError(f"{where}: must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _axis(name: str, raw: Any, where: str) -> Axis:
+    keys = ALIASES.get(name)
+    if keys is None:
+        if "." not in name:
+            raise SweepError(
+                f"{where}: unknown axis {name!r}; use one of {', '.join(sorted(ALIASES))} "
+                'or a dotted task-file key such as "plant.payload"'
+            )
+        keys = (name,)
+    if isinstance(raw, list):
+        raw = {"values": raw}
+    if not isinstance(raw, Mapping):
+        raise SweepError(f"{where}: must be a list of values or a table, got {raw!r}")
+    raw = dict(raw)
+    bins = raw.pop("bins", 5)
+    if isinstance(bins, bool) or not isinstance(bins, int) or bins < 1:
+        raise SweepError(f"{where} bins: must be an integer >= 1, got {bins!r}")
+    if "distribution" in raw:
+        dist = raw.pop("distribution")
+        if dist not in DISTRIBUTIONS:
+            raise SweepError(
+                f"{where}: unknown distribution {dist!r}; choose from {', '.join(DISTRIBUTIONS)}"
+            )
+        needed = DISTRIBUTIONS[dist]
+        missing = [k for k in needed if k not in raw]
+        extra = sorted(set(raw) - set(needed))
+        if missing or extra:
+            raise SweepError(
+                f"{where}: distribution {dist!r} takes {', '.join(needed)}"
+                + (f"; missing {', '.join(missing)}" if missing else "")
+                + (f"; unknown {', '.join(extra)}" if extra else "")
+            )
+        if dist == "choice":
+            values = raw["values"]
+            if not isinstance(values, list) or not values:
+                raise SweepError(f"{where} values: must be a non-empty list, got {values!r}")
+            params: dict[str, Any] = {"values": tuple(values)}
+        else:
+            a, b = needed
+            params = {k: _number(f"{where} {k}", raw[k]) for k in needed}
+            if dist in ("uniform", "loguniform") and not params[a] < params[b]:
+                raise SweepError(
+                    f"{where}: empty range, low ({params[a]}) must be < high ({params[b]})"
+                )
+            if dist == "loguniform" and params[a] <= 0:
+                raise SweepError(f"{where}: loguniform needs low > 0, got {params[a]}")
+            if dist == "normal" and not params[b] > 0:
+                raise SweepError(f"{where}: normal needs std > 0, got {params[b]}")
+        return Axis(name, keys, (), dist, tuple(params.items()), bins)
+    if "values" in raw:
+        extra = sorted(set(raw) - {"values"})
+        if extra:
+            raise SweepError(f"{where}: unknown key {extra[0]!r} next to values")
+        values = raw["values"]
+        if not isinstance(values, list) or not values:
+            raise SweepError(f"{where}: empty range (values must be a non-empty list)")
+        if len({json.dumps(v, sort_keys=True) for v in values}) != len(values):
+            raise SweepError(f"{where}: repeated values {values!r}")
+        return Axis(name, keys, tuple(values), bins=bins)
+    if {"start", "stop", "num"} <= set(raw):
+        extra = sorted(set(raw) - {"start", "stop", "num"})
+        if extra:
+            raise SweepError(f"{where}: unknown key {extra[0]!r}")
+        num = raw["num"]
+        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+            raise SweepError(f"{where}: empty range (num must be an integer >= 1, got {num!r})")
+        start, stop = _number(f"{where} start", raw["start"]), _number(f"{where} stop", raw["stop"])
+        if num > 1 and start == stop:
+            raise SweepError(f"{where}: empty range (start = stop = {start} with num = {num})")
+        values = [float(v) for v in np.linspace(start, stop, num)]
+        return Axis(name, keys, tuple(values), bins=bins)
+    raise SweepError(
+        f"{where}: give values = [...], start/stop/num, or distribution = "
+        f"{'|'.join(DISTRIBUTIONS)} with its parameters; got keys {sorted(raw)}"
+    )
+
+
+def parse_spec(
+    doc: Mapping[str, Any], *, spec_dir: Path = Path("."), source: str = ""
+) -> SweepSpec:
+    """Build a :class:`SweepSpec` from a parsed TOML document.
+
+    Raises:
+        SweepError: an unknown table, key, axis or distribution, an empty range, a
+            bad value, or a base task file that does not parse with an axis value.
+    """
+    from hydroarm import taskfile
+
+    at = f"{source}: " if source else ""
+    extra = sorted(set(doc) - set(_TOP))
+    if extra:
+        raise SweepError(f"{at}unknown table {extra[0]!r}; known: {', '.join(_TOP)}")
+    sweep = doc.get("sweep")
+    if not isinstance(sweep, Mapping):
+        raise SweepError(f"{at}missing [sweep] table (base, controllers, replicates, seed)")
+    extra = sorted(set(sweep) - set(_SWEEP_KEYS))
+    if extra:
+        raise SweepError(
+            f"{at}[sweep]: unknown key {extra[0]!r}; known keys: {', '.join(_SWEEP_KEYS)}"
+        )
+    if "base" not in sweep or not isinstance(sweep["base"], str):
+        raise SweepError(f"{at}[sweep] base: the base task file (a string) is required")
+    base_path = (spec_dir / sweep["base"]).resolve()
+    try:
+        base_doc = tomllib.loads(base_path.read_text())
+    except OSError as exc:
+        raise SweepError(f"{at}[sweep] base: cannot read {base_path}: {exc.strerror}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{at}[sweep] base: {base_path} is not valid TOML: {exc}") from exc
+    controllers = sweep.get("controllers", list(CONTROLLERS))
+    if isinstance(controllers, str):
+        controllers = [controllers]
+    if (
+        not isinstance(controllers, list)
+        or not controllers
+        or any(c not in CONTROLLERS for c in controllers)
+        or len(set(controllers)) != len(controllers)
+    ):
+        raise SweepError(
+            f"{at}[sweep] controllers: a non-empty list of distinct names among "
+            f"{CONTROLLERS}, got {controllers!r}"
+        )
+    replicates = sweep.get("replicates", 1)
+    if isinstance(replicates, bool) or not isinstance(replicates, int) or replicates < 1:
+        raise SweepError(f"{at}[sweep] replicates: must be an integer >= 1, got {replicates!r}")
+    seed = sweep.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SweepError(f"{at}[sweep] seed: must be an integer >= 0, got {seed!r}")
+    metrics = sweep.get("metrics", list(DEFAULT_METRICS))
+    if not isinstance(metrics, list) or not metrics or not all(isinstance(m, str) for m in metrics):
+        raise SweepError(f"{at}[sweep] metrics: a non-empty list of metric names")
+    name = sweep.get("name", Path(source).stem if source else "sweep")
+    overrides = doc.get("set", {})
+    if not isinstance(overrides, Mapping):
+        raise SweepError(f"{at}[set]: must be a table of dotted task-file keys")
+    base = copy.deepcopy(base_doc)
+    for key, value in _flatten(overrides):
+        _set_key(base, key, value)
+    try:
+        taskfile.parse(base, source=f"{base_path} with [set]")
+    except taskfile.TaskFileError as exc:
+        raise SweepError(f"{at}[set]: {exc}") from exc
+    axes_doc = doc.get("axes", {})
+    if not isinstance(axes_doc, Mapping):
+        raise SweepError(f"{at}[axes]: must be a table")
+    axes = tuple(_axis(n, raw, f"{at}[axes] {n}") for n, raw in axes_doc.items())
+    # every value of every axis must make a valid task file (checked one axis at a time)
+    for axis in axes:
+        samples = axis.values or (axis.draw(np.random.default_rng(0)),)
+        for value in samples:
+            trial = copy.deepcopy(base)
+            for key in axis.keys:
+                _set_key(trial, key, value)
+            try:
+                taskfile.parse(trial)
+            except taskfile.TaskFileError as exc:
+                raise SweepError(f"{at}[axes] {axis.name} = {value!r}: {exc}") from exc
+    return SweepSpec(
+        base=base,
+        base_path=str(base_path),
+        axes=axes,
+        controllers=tuple(controllers),
+        replicates=replicates,
+        seed=seed,
+        metrics=tuple(metrics),
+        name=str(name),
+    )
+
+
+def _flatten(table: Mapping[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
+    for k, v in table.items():
+        if isinstance(v, Mapping):
+            yield from _flatten(v, f"{prefix}{k}.")
+        else:
+            yield f"{prefix}{k}", v
+
+
+def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
+    """Read and parse a sweep spec (the base path is relative to the spec's folder).
+
+    Raises:
+        SweepError: the file is missing, not TOML, or not a valid spec.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise SweepError(f"{path}: cannot read: {exc.strerror}") from exc
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{path}: not valid TOML: {exc}") from exc
+    spec = parse_spec(doc, spec_dir=path.parent, source=str(path))
+    return dataclasses.replace(spec, text=text)
+
+
+# --- expansion -----------------------------------------------------------------------
+
+
+def episode_seed(spec_seed: int, replicate: int) -> int:
+    """The episode seed of ``replicate`` (plant uncertainty, sensor noise, current)."""
+    ss = np.random.SeedSequence(spec_seed, spawn_key=(replicate, 0))
+    return int(ss.generate_state(1, dtype=np.uint32)[0])
+
+
+def _axis_rng(spec_seed: int, replicate: int, axis_index: int) -> np.random.Generator:
+    return np.random.default_rng(
+        np.random.SeedSequence(spec_seed, spawn_key=(replicate, 1 + axis_index))
+    )
+
+
+def episode_key(controller: str, replicate: int, params: Mapping[str, Any]) -> str:
+    """The unique key of an episode (canonical JSON)."""
+    return json.dumps(
+        {"controller": controller, "replicate": replicate, **params},
+        sort_keys=True,
+        separators=(",", ":"),
+    )
+
+
+def expand(spec: SweepSpec) -> list[EpisodeTask]:
+    """Every episode of the sweep, in a fixed order (grid point, replicate, controller)."""
+    grid = [ax for ax in spec.axes if not ax.distribution]
+    points: list[dict[str, Any]] = [{}]
+    for ax in grid:
+        points = [{**p, ax.name: v} for p in points for v in ax.values]
+    tasks: list[EpisodeTask] = []
+    for point in points:
+        for r in range(spec.replicates):
+            params = {}
+            for i, ax in enumerate(spec.axes):
+                params[ax.name] = (
+                    ax.draw(_axis_rng(spec.seed, r, i)) if ax.distribution else point[ax.name]
+                )
+            seed = episode_seed(spec.seed, r)
+            doc = copy.deepcopy(dict(spec.base))
+            for ax in spec.axes:
+                for key in ax.keys:
+                    _set_key(doc, key, params[ax.name])
+            _set_key(doc, "task.seed", seed)
+            for c in spec.controllers:
+                tasks.append(
+                    EpisodeTask(
+                        index=len(tasks),
+                        key=episode_key(c, r, params),
+                        controller=c,
+                        replicate=r,
+                        seed=seed,
+                        params=params,
+                        doc=doc,
+                    )
+                )
+    return tasks
+
+
+def fingerprint(tasks: Sequence[EpisodeTask]) -> str:
+    """SHA-256 of the expanded episodes (keys and task documents)."""
+    h = hashlib.sha256()
+    for t in tasks:
+        h.update(t.key.encode())
+        h.update(json.dumps(t.doc, sort_keys=True).encode())
+    return h.hexdigest()

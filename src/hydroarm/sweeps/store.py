@@ -1,0 +1,277 @@
+"""The SQLite store of a sweep folder, CSV export and the resumable sweep runner."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import sqlite3
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from hydroarm.sweeps.executors import Executor, _WorkerDied, run_task
+from hydroarm.sweeps.spec import (
+    STATUSES,
+    EpisodeTask,
+    SweepError,
+    SweepSpec,
+    expand,
+    fingerprint,
+)
+
+# --- the store --------------------------------------------------------------------------
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS episodes (
+    key TEXT PRIMARY KEY,
+    idx INTEGER NOT NULL UNIQUE,
+    controller TEXT NOT NULL,
+    replicate INTEGER NOT NULL,
+    seed INTEGER NOT NULL,
+    params TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('ok', 'diverged', 'failed')),
+    reason TEXT NOT NULL,
+    metrics TEXT NOT NULL,
+    wall_s REAL NOT NULL,
+    worker TEXT NOT NULL,
+    finished_at TEXT NOT NULL
+);
+"""
+
+STORE_NAME = "sweep.sqlite"
+CSV_NAME = "episodes.csv"
+
+
+class Store:
+    """The SQLite store of a sweep folder (see the module docstring for the schema).
+
+    Args:
+        path: the database file.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.conn = sqlite3.connect(self.path, timeout=60.0)
+        self.conn.execute("PRAGMA journal_mode=WAL")
+        self.conn.execute("PRAGMA synchronous=FULL")
+        with self.conn:
+            self.conn.executescript(_SCHEMA)
+
+    def meta(self) -> dict[str, str]:
+        """The meta table."""
+        return dict(self.conn.execute("SELECT key, value FROM meta"))
+
+    def claim(self, spec: SweepSpec, tasks: Sequence[EpisodeTask]) -> None:
+        """Record the sweep in ``meta``, or check that the folder holds this very sweep.
+
+        Raises:
+            SweepError: the folder holds results of a different sweep.
+        """
+        fp = fingerprint(tasks)
+        old = self.meta().get("fingerprint")
+        if old is not None and old != fp:
+            raise SweepError(
+                f"{self.path.parent} holds results of a different sweep (the spec, its base "
+                "task file or hydroarm's expansion changed); use another --out or delete "
+                f"{self.path}"
+            )
+        if old is None:
+            axes = [
+                {
+                    "name": a.name,
+                    "keys": list(a.keys),
+                    "values": list(a.values),
+                    "distribution": a.distribution,
+                    "bins": a.bins,
+                }
+                for a in spec.axes
+            ]
+            with self.conn:
+                self.conn.executemany(
+                    "INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                    [
+                        ("fingerprint", fp),
+                        ("name", spec.name),
+                        ("spec", spec.text),
+                        ("base", spec.base_path),
+                        ("axes", json.dumps(axes)),
+                        ("controllers", json.dumps(list(spec.controllers))),
+                        ("metrics", json.dumps(list(spec.metrics))),
+                        ("episodes", str(len(tasks))),
+                    ],
+                )
+
+    def done_keys(self) -> set[str]:
+        """Keys of the stored episodes."""
+        return {k for (k,) in self.conn.execute("SELECT key FROM episodes")}
+
+    def forget_failed(self) -> int:
+        """Delete the failed (not diverged) rows so that they run again; returns how many."""
+        with self.conn:
+            return self.conn.execute("DELETE FROM episodes WHERE status = 'failed'").rowcount
+
+    def put(self, task: EpisodeTask, result: Mapping[str, Any]) -> None:
+        """Store one finished episode (one transaction; a stored key is left as it is)."""
+        with self.conn:
+            self.conn.execute(
+                "INSERT OR IGNORE INTO episodes VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (
+                    task.key,
+                    task.index,
+                    task.controller,
+                    task.replicate,
+                    task.seed,
+                    json.dumps(dict(task.params), sort_keys=True),
+                    result["status"],
+                    result["reason"],
+                    json.dumps(result["metrics"], sort_keys=True),
+                    float(result["wall_s"]),
+                    result["worker"],
+                    time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                ),
+            )
+
+    def rows(self) -> list[dict[str, Any]]:
+        """Every stored episode, by index, with params and metrics decoded."""
+        cur = self.conn.execute("SELECT * FROM episodes ORDER BY idx")
+        names = [d[0] for d in cur.description]
+        out = []
+        for row in cur:
+            rec = dict(zip(names, row, strict=True))
+            rec["params"] = json.loads(rec["params"])
+            rec["metrics"] = json.loads(rec["metrics"])
+            out.append(rec)
+        return out
+
+    def close(self) -> None:
+        """Close the connection."""
+        self.conn.close()
+
+
+def open_store(out: str | os.PathLike[str], *, must_exist: bool = False) -> Store:
+    """The store of the sweep folder ``out``.
+
+    Raises:
+        SweepError: ``must_exist`` and there is no store in ``out``.
+    """
+    path = Path(out) / STORE_NAME
+    if must_exist and not path.exists():
+        raise SweepError(f"{out}: no sweep results here ({STORE_NAME} is missing)")
+    return Store(path)
+
+
+def export_csv(store: Store, path: str | os.PathLike[str]) -> Path:
+    """Write the episodes as CSV (one row each; axis and metric columns flattened).
+
+    Columns: idx, controller, replicate, seed, one per axis, status, reason, wall_s,
+    then one per metric (empty unless ok). Written atomically.
+    """
+    from hydroarm.outputs import atomic_path
+
+    rows = store.rows()
+    meta = store.meta()
+    axes = [a["name"] for a in json.loads(meta.get("axes", "[]"))]
+    metric_names = sorted({m for r in rows for m in r["metrics"]})
+    header = ["idx", "controller", "replicate", "seed", *axes, "status", "reason", "wall_s"]
+    header += metric_names
+    path = Path(path)
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for r in rows:
+            vals = [r["params"].get(a) for a in axes]
+            vals = [json.dumps(v) if isinstance(v, list) else v for v in vals]
+            w.writerow(
+                [r["idx"], r["controller"], r["replicate"], r["seed"], *vals]
+                + [r["status"], r["reason"], f"{r['wall_s']:.4f}"]
+                + [repr(r["metrics"][m]) if m in r["metrics"] else "" for m in metric_names]
+            )
+    return path
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepResult:
+    """What a sweep run did.
+
+    Attributes:
+        total: episodes in the sweep.
+        skipped: already stored before this run.
+        ran: run now.
+        counts: status → number of stored episodes.
+        csv: the exported CSV.
+        wall_s: wall time of this run [s].
+    """
+
+    total: int
+    skipped: int
+    ran: int
+    counts: dict[str, int]
+    csv: Path
+    wall_s: float
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: str | os.PathLike[str],
+    *,
+    executor: Executor,
+    progress: Callable[[int], None] | None = None,
+    retry_failed: bool = False,
+    on_total: Callable[[int], None] | None = None,
+) -> SweepResult:
+    """Run the episodes of ``spec`` not yet stored in ``out``; store each as it finishes.
+
+    Args:
+        spec: the sweep.
+        out: the sweep folder (created).
+        executor: where the episodes run.
+        progress: called with 1 per stored episode.
+        retry_failed: run "failed" episodes again (diverged ones are kept).
+        on_total: called once with the number of episodes to run now.
+
+    Returns:
+        A :class:`SweepResult`.
+
+    Raises:
+        SweepError: ``out`` holds a different sweep.
+    """
+    t0 = time.perf_counter()
+    tasks = expand(spec)
+    store = open_store(out)
+    try:
+        store.claim(spec, tasks)
+        if retry_failed:
+            store.forget_failed()
+        done = store.done_keys()
+        todo = [t for t in tasks if t.key not in done]
+        if on_total is not None:
+            on_total(len(todo))
+        for task, res in executor.imap_unordered(run_task, todo):
+            if isinstance(res, _WorkerDied):
+                res = {
+                    "status": "failed",
+                    "reason": res.reason,
+                    "metrics": {},
+                    "wall_s": 0.0,
+                    "worker": "",
+                }
+            store.put(task, res)
+            if progress is not None:
+                progress(1)
+        csv_path = export_csv(store, Path(out) / CSV_NAME)
+        counts = dict(store.conn.execute("SELECT status, COUNT(*) FROM episodes GROUP BY status"))
+    finally:
+        store.close()
+    return SweepResult(
+        total=len(tasks),
+        skipped=len(tasks) - len(todo),
+        ran=len(todo),
+        counts={s: counts.get(s, 0) for s in STATUSES},
+        csv=csv_path,
+        wall_s=time.perf_counter() - t0,
+    )
