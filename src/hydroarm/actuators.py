@@ -38,7 +38,6 @@ Two pieces carry this out:
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 from typing import Literal
@@ -47,7 +46,7 @@ import mujoco
 import numpy as np
 
 from hydroarm._checks import vector
-from hydroarm.params import ParameterError
+from hydroarm.params import ParameterError, finite_field
 from hydroarm.plant import JOINT_NAMES
 
 DelayModel = Literal["lag", "transport"]
@@ -99,28 +98,17 @@ class ActuatorParams:
                 f"compensate_efficiency must be true or false, got {self.compensate_efficiency!r}"
             )
 
-        def finite(name: str) -> float:
-            value = getattr(self, name)
-            try:
-                value = float(value)
-            except (TypeError, ValueError) as exc:
-                raise ParameterError(f"{name} must be a number, got {value!r}") from exc
-            if not math.isfinite(value):
-                raise ParameterError(f"{name} must be finite, got {value!r}")
-            object.__setattr__(self, name, value)
-            return value
-
-        if finite("delay") < 0.0:
+        if finite_field(self, "delay") < 0.0:
             raise ParameterError(f"delay must be >= 0 s, got {self.delay!r}")
         if self.delay_model not in DELAY_MODELS:
             raise ParameterError(
                 f"delay_model must be one of {DELAY_MODELS}, got {self.delay_model!r}"
             )
-        eff = finite("efficiency")
+        eff = finite_field(self, "efficiency")
         if not 0.0 < eff <= 1.0:
             raise ParameterError(f"efficiency must be in (0, 1], got {eff!r}")
         for name in ("saturation", "gear_ratio", "control_period"):
-            if finite(name) <= 0.0:
+            if finite_field(self, name) <= 0.0:
                 raise ParameterError(f"{name} must be > 0, got {getattr(self, name)!r}")
         if self.delay_model == "transport":
             _steps("delay", self.delay, self.control_period, "control_period")

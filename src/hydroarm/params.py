@@ -38,6 +38,25 @@ def _finite(name: str, value: float) -> float:
     return value
 
 
+def finite_field(obj: object, name: str) -> float:
+    """Coerce the field ``name`` of the frozen dataclass ``obj`` to a finite float.
+
+    For ``__post_init__`` checks: sets the converted value on ``obj`` and returns it.
+
+    Raises:
+        ParameterError: the value is not a number or not finite, naming the field.
+    """
+    value = getattr(obj, name)
+    try:
+        value = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{name} must be a number, got {value!r}") from exc
+    if not math.isfinite(value):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    object.__setattr__(obj, name, value)
+    return value
+
+
 def _positive(name: str, value: float) -> float:
     value = _finite(name, value)
     if value <= 0.0:

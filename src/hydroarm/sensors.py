@@ -29,7 +29,7 @@ from typing import Literal
 import numpy as np
 
 from hydroarm._checks import vector
-from hydroarm.params import ParameterError
+from hydroarm.params import ParameterError, finite_field
 
 ResponseModel = Literal["delay", "lag"]
 RESPONSE_MODELS: tuple[str, ...] = ("delay", "lag")
@@ -55,14 +55,7 @@ class SensorParams:
 
     def __post_init__(self) -> None:
         for name in ("period", "response_time", "noise_mean", "noise_std"):
-            value = getattr(self, name)
-            try:
-                value = float(value)
-            except (TypeError, ValueError) as exc:
-                raise ParameterError(f"{name} must be a number, got {value!r}") from exc
-            if not math.isfinite(value):
-                raise ParameterError(f"{name} must be finite, got {value!r}")
-            object.__setattr__(self, name, value)
+            finite_field(self, name)
         if self.period <= 0.0:
             raise ParameterError(f"period must be > 0 s, got {self.period!r}")
         if self.response_time < 0.0:

@@ -220,16 +220,29 @@ def load(path: str | Path) -> Experiment:
     Raises:
         TaskFileError: the file is missing, not TOML, or not a valid task.
     """
+    _, doc = read_toml(path)
+    return parse(doc, source=str(path))
+
+
+def read_toml(
+    path: str | Path, error: type[Exception] = TaskFileError
+) -> tuple[str, dict[str, Any]]:
+    """The text of a TOML file and its parsed document.
+
+    Args:
+        path: the file.
+        error: the exception raised, with a message naming the file, when it cannot
+            be read or is not valid TOML.
+    """
     path = Path(path)
     try:
         text = path.read_text()
     except OSError as exc:
-        raise TaskFileError(f"{path}: cannot read: {exc.strerror}") from exc
+        raise error(f"{path}: cannot read: {exc.strerror}") from exc
     try:
-        doc = tomllib.loads(text)
+        return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise TaskFileError(f"{path}: not valid TOML: {exc}") from exc
-    return parse(doc, source=str(path))
+        raise error(f"{path}: not valid TOML: {exc}") from exc
 
 
 def dumps(exp: Experiment) -> str:

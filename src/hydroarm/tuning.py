@@ -153,12 +153,7 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
     from hydroarm.sweeps.spec import _flatten, _set_key
 
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise TuningError(f"{path}: cannot read: {exc.strerror}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise TuningError(f"{path}: not valid TOML: {exc}") from exc
+    _, doc = taskfile.read_toml(path, TuningError)
     at = f"{path}: "
     extra = sorted(set(doc) - {"tune", "scenario", "gains"})
     if extra:

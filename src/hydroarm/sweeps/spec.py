@@ -341,15 +341,10 @@ def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
     Raises:
         SweepError: the file is missing, not TOML, or not a valid spec.
     """
+    from hydroarm.taskfile import read_toml
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise SweepError(f"{path}: cannot read: {exc.strerror}") from exc
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError(f"{path}: not valid TOML: {exc}") from exc
+    text, doc = read_toml(path, SweepError)
     spec = parse_spec(doc, spec_dir=path.parent, source=str(path))
     return dataclasses.replace(spec, text=text)
 
