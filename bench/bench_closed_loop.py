@@ -36,7 +36,7 @@ from collections.abc import Callable, Mapping
 
 import mujoco
 import numpy as np
-from perfdoc import DOC, ROOT, interleaved, load_average, write_section
+from perfdoc import ROOT, interleaved, load_average, publish
 
 from hydroarm import episode, experiment, native, taskfile
 from hydroarm.suite import ArmPhysics, TrackingTask, build_environment
@@ -265,13 +265,7 @@ def main() -> int:
         f"{load_average()}.",
         "",
     ]
-    section = "\n".join([*header, *lines])
-    print("\n".join(header + lines))
-    print()
-    print("\n".join(ratios))
-    if not args.no_write:
-        write_section("bench_closed_loop", section)
-        print(f"\nupdated {DOC.relative_to(ROOT)}")
+    publish("bench_closed_loop", header + lines, ratios, write=not args.no_write)
     return 0
 
 

@@ -28,7 +28,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 from mujoco import rollout
-from perfdoc import DOC, ROOT, interleaved, load_average, write_section
+from perfdoc import interleaved, load_average, publish
 
 from hydroarm import native, plant
 from hydroarm.dynamics import AnalyticModel
@@ -258,13 +258,7 @@ def main() -> int:
         "the cores: a load above 0 lowers the threaded speed-up).",
         "",
     ]
-    section = "\n".join([*header, *lines])
-    print("\n".join(header + lines))
-    print()
-    print("\n".join(ratios))
-    if not args.no_write:
-        write_section("bench_plant", section)
-        print(f"\nupdated {DOC.relative_to(ROOT)}")
+    publish("bench_plant", header + lines, ratios, write=not args.no_write)
     return 0
 
 

@@ -60,3 +60,13 @@ def write_section(name: str, body: str) -> None:
     tmp = DOC.with_suffix(".md.tmp")
     tmp.write_text(text)
     os.replace(tmp, DOC)
+
+
+def publish(name: str, body: list[str], ratios: list[str], *, write: bool) -> None:
+    """Print a benchmark's section and its ratios (one a line); update the docs if ``write``."""
+    print("\n".join(body))
+    print()
+    print("\n".join(ratios))
+    if write:
+        write_section(name, "\n".join(body))
+        print(f"\nupdated {DOC.relative_to(ROOT)}")
