@@ -45,9 +45,11 @@ def episode(ctrl, model, *, q0, period, seconds, plant_substeps=4, sensor=None):
 
 
 def test_paper_gains_table_2() -> None:
-    assert MRCGains.paper() == MRCGains(K_P=(5, 10, 12), K_D=(1, 1.5, 2))
+    # as typeset in the article (doi 10.1155/2011/397092, Table 2; docs/errata.md)
+    assert MRCGains.paper() == MRCGains(K_P=(5, 10, 12), K_D=(3, 5, 8))
     pid = PIDGains.paper()
-    assert pid.K_P == (60, 80, 75) and pid.K_D == (35, 40, 50) and pid.K_I == (3, 5, 8)
+    assert pid.K_P == (60, 80, 75) and pid.K_D == (35, 40, 50) and pid.K_I == (1, 1.5, 2)
+    assert ObserverGains.paper() == ObserverGains(L=(10, 16, 18), L_D=(8, 10, 11))
 
 
 def test_mrc_tracks_the_paper_line_from_the_paper_initial_error() -> None:
@@ -99,12 +101,13 @@ def test_pid_tracks_in_ideal_conditions_at_a_fast_rate() -> None:
     assert log["p"][log["t"] >= 5.0].max() < 0.03
     assert np.abs(log["e"][log["t"] >= 8.0]).max() < 0.05
     # in the paper's water the arm is heavy and the PID (no gravity model) lags behind by
-    # g/K_P until the slow integral catches up
+    # g/K_P until the slow integral catches up (Table 2's K_I = diag(1, 1.5, 2): measured
+    # 0.079 m after 5 s)
     pid = PIDController(
         PIDGains.paper(), ObserverGains.paper(), MODEL, torque_limit=LIMIT, period=0.02, substeps=1
     )
     log = episode(pid, MODEL, q0=q0, period=0.02, seconds=10.0, plant_substeps=1)
-    assert log["p"][log["t"] >= 5.0].max() < 0.07
+    assert log["p"][log["t"] >= 5.0].max() < 0.09
     assert log["p"][-1] < log["p"][0] / 5
 
 

@@ -215,12 +215,12 @@ def _check_limits(ep: Episode, ctrl: np.ndarray, act: ActuatorParams) -> None:
     assert np.abs(ep.torque).max() <= act.efficiency * act.gear_ratio * sat * (1 + 1e-9)
 
 
-@pytest.mark.parametrize(("controller", "duration"), [("pid", 2.0), ("mrc", 4.0)])
+@pytest.mark.parametrize(("controller", "duration"), [("pid", 2.0), ("mrc", 5.0)])
 def test_motor_commands_stay_within_saturation_in_the_paper_settings(
     monkeypatch: pytest.MonkeyPatch, controller: str, duration: float
 ) -> None:
-    # measured: the PID's command first reaches the limit at 0.3 s, the MRC's at 3.1 s
-    exp = paper_experiment("line_ideal.toml", duration)
+    # measured: the PID's command first reaches the limit at 0.3 s, the MRC's at 4.1 s
+    exp = paper_experiment("paper/line_ideal.toml", duration)
     ep, ctrl = _run_watching_ctrl(monkeypatch, exp.env, experiment.make_policy(exp, controller))
     act = exp.env.actuator
     _check_limits(ep, ctrl, act)
@@ -230,7 +230,7 @@ def test_motor_commands_stay_within_saturation_in_the_paper_settings(
 
 
 def test_driver_clips_whatever_the_policy_asks(monkeypatch: pytest.MonkeyPatch) -> None:
-    exp = paper_experiment("line_ideal.toml", 2.0)
+    exp = paper_experiment("paper/line_ideal.toml", 2.0)
     ep, ctrl = _run_watching_ctrl(monkeypatch, exp.env, Greedy())
     act = exp.env.actuator
     _check_limits(ep, ctrl, act)

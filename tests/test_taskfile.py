@@ -95,12 +95,20 @@ def _changed_everywhere() -> Experiment:
     )
     options = ControllerOptions(
         structure="luenberger",
-        model_actuator_lag=True,
-        compensate_sensor_delay=True,
+        model_actuator_lag=False,
+        compensate_sensor_delay=False,
         substeps=3,
         pid_anti_windup=True,
         observer_init="reference",
         observer_integrator="mujoco",
+        observer="pd",
+        observer_gains="table2",
+        observer_bandwidth=5.5,
+        disturbance_estimate=False,
+        invert_actuator_lag=False,
+        payload_adaptation=False,
+        payload_time_constant=2.0,
+        payload_known=True,
     )
     return Experiment(
         env=env,

@@ -33,6 +33,7 @@ sample).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -41,6 +42,7 @@ from typing import Any, Literal
 import numpy as np
 
 from hydroarm._checks import vector
+from hydroarm.adaptation import PayloadEstimator
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.observer import (
     INTEGRATORS,
@@ -49,15 +51,20 @@ from hydroarm.observer import (
     Integrator,
     ObserverGains,
     PDObserver,
+    PredictorObserver,
     diagonal,
 )
-from hydroarm.params import ParameterError
+from hydroarm.params import ParameterError, Payload
 
 OBSERVATION_KEYS = ("time", "joint_pos", "q_ref", "qd_ref", "qdd_ref")
 
 Structure = Literal["reference", "luenberger"]
 STRUCTURES: tuple[str, ...] = ("reference", "luenberger")
 ObserverInit = Literal["measurement", "reference"]
+ObserverKind = Literal["pd", "predictor"]
+OBSERVER_KINDS: tuple[str, ...] = ("pd", "predictor")
+ObserverDesign = Literal["bandwidth", "table2"]
+OBSERVER_DESIGNS: tuple[str, ...] = ("bandwidth", "table2")
 OBSERVER_INITS: tuple[str, ...] = ("measurement", "reference")
 
 
@@ -71,7 +78,7 @@ class MRCGains(GainsMixin):
     """
 
     K_P: Diag = (5.0, 10.0, 12.0)
-    K_D: Diag = (1.0, 1.5, 2.0)
+    K_D: Diag = (3.0, 5.0, 8.0)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "K_P", diagonal("K_P", self.K_P))
@@ -79,7 +86,10 @@ class MRCGains(GainsMixin):
 
     @classmethod
     def paper(cls) -> MRCGains:
-        """Table 2: K_PR = diag(5, 10, 12), K_DR = diag(1, 1.5, 2)."""
+        """Table 2 as typeset: K_PR = diag(5, 10, 12), K_DR = diag(3, 5, 8).
+
+        (docs/errata.md: the text extraction had suggested K_DR = diag(1, 1.5, 2).)
+        """
         return cls()
 
 
@@ -95,7 +105,7 @@ class PIDGains(GainsMixin):
 
     K_P: Diag = (60.0, 80.0, 75.0)
     K_D: Diag = (35.0, 40.0, 50.0)
-    K_I: Diag = (3.0, 5.0, 8.0)
+    K_I: Diag = (1.0, 1.5, 2.0)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "K_P", diagonal("K_P", self.K_P))
@@ -104,7 +114,10 @@ class PIDGains(GainsMixin):
 
     @classmethod
     def paper(cls) -> PIDGains:
-        """Table 2: K_P = diag(60, 80, 75), K_D = diag(35, 40, 50), K_I = diag(3, 5, 8)."""
+        """Table 2 as typeset: K_P = diag(60, 80, 75), K_D = diag(35, 40, 50), K_I = diag(1, 1.5, 2).
+
+        (docs/errata.md: the text extraction had suggested K_I = diag(3, 5, 8).)
+        """
         return cls()
 
 
@@ -127,23 +140,36 @@ def _observation(
 
 
 class _ObserverController:
-    """What both controllers share: observer, torque limit, sample timing.
+    """What both controllers share: observer, drive, torque limit, sample timing.
+
+    Two observers can serve the law. By default the paper's continuous PD observer
+    (:class:`~hydroarm.observer.PDObserver`), built here from ``observer_gains`` and
+    the options below. With ``predictor`` given, the working design's sampled
+    observer (:class:`~hydroarm.observer.PredictorObserver`), which carries its own
+    drive model; then ``drive`` options apply: the law's joint torque becomes a
+    command through :meth:`hydroarm.drive.DriveModel.invert` (``invert_lag``) or
+    :meth:`~hydroarm.drive.DriveModel.command_for`, the MRC law cancels the
+    observer's disturbance estimate d̂ and, with ``payload`` given, the model that
+    observer and law carry takes the payload estimate over once per sample.
 
     Args:
         model: the model the observer (and the MRC law) carries.
-        observer_gains: L, L_D of the observer.
+        observer_gains: L, L_D of the PD observer (unused with ``predictor``).
         torque_limit: joint-side torque limit (3,) or scalar [N·m].
         period: control and measurement period [s].
         substeps: RK4 steps of the observer per period.
-        actuator_lag: actuator time constant the observer models [s]
+        actuator_lag: actuator time constant the PD observer models [s]
             (:class:`~hydroarm.observer.PDObserver`).
-        measurement_delay: sensor latency the observer compensates [samples].
-        structure: where the observer's PD term acts, "reference" (the paper's
+        measurement_delay: sensor latency the PD observer compensates [samples].
+        structure: where the PD observer's term acts, "reference" (the paper's
             (2.7), the default) or "luenberger"; see the module docstring.
         observer_init: start the estimate at the first "measurement" (at rest) or
             at the "reference" q_d(0).
         observer_integrator: "analytic" or "mujoco" (see
             :class:`~hydroarm.observer.PDObserver`).
+        predictor: the working design's observer, or None for the PD observer.
+        invert_lag: with ``predictor``: invert the drive's lag over one period.
+        payload: with ``predictor``: the payload estimator, or None.
     """
 
     def __init__(
@@ -159,6 +185,9 @@ class _ObserverController:
         structure: Structure = "reference",
         observer_init: ObserverInit = "measurement",
         observer_integrator: Integrator = "analytic",
+        predictor: PredictorObserver | None = None,
+        invert_lag: bool = False,
+        payload: PayloadEstimator | None = None,
     ) -> None:
         if observer_init not in OBSERVER_INITS:
             raise ParameterError(
@@ -175,29 +204,62 @@ class _ObserverController:
             raise ParameterError(
                 f"torque_limit must be a positive scalar or 3 positive values, got {torque_limit!r}"
             )
+        if predictor is None and payload is not None:
+            raise ParameterError("payload adaptation needs the predictor observer")
         self.model = model
+        self._nominal_arm = model.arm
         self.torque_limit = limit
         self.period = float(period)
-        self.observer = PDObserver(
-            model,
-            observer_gains,
-            period=period,
-            substeps=substeps,
-            actuator_lag=actuator_lag,
-            measurement_delay=measurement_delay,
-            correct_model=structure == "luenberger",
-            integrator=observer_integrator,
-        )
+        self.predictor = predictor
+        self.invert_lag = bool(invert_lag)
+        self.payload = payload
+        self.observer: PDObserver | PredictorObserver
+        if predictor is not None:
+            self.observer = predictor
+            predictor.set_model(model)
+        else:
+            self.observer = PDObserver(
+                model,
+                observer_gains,
+                period=period,
+                substeps=substeps,
+                actuator_lag=actuator_lag,
+                measurement_delay=measurement_delay,
+                correct_model=structure == "luenberger",
+                integrator=observer_integrator,
+            )
         self._last_time: float | None = None
         self._saturated = np.zeros(3, dtype=bool)
         self._ready = False
+        self._estimate = (np.zeros(3), np.zeros(3))
 
     def _start(self, obs: Mapping[str, Any]) -> None:
         _, q_meas, q_ref, _, _ = _observation(obs)
+        if self.payload is not None:
+            self.payload.reset()
+            self._use_payload(self.payload.mass)
         self.observer.reset(q_meas if self.observer_init == "measurement" else q_ref)
         self._last_time = None
         self._saturated = np.zeros(3, dtype=bool)
+        self._estimate = self.observer.estimate
         self._ready = True
+
+    def _use_payload(self, mass: float) -> None:
+        arm = self._nominal_arm
+        if mass > 0.0:
+            radius = arm.payload.radius if arm.payload is not None else Payload(1.0).radius
+            arm = dataclasses.replace(arm, payload=Payload(mass, radius=radius))
+        else:
+            arm = dataclasses.replace(arm, payload=None)
+        self.model = AnalyticModel(arm, self.model.water, gravity=self.model.gravity)
+        self.observer.set_model(self.model)  # type: ignore[union-attr]
+
+    @property
+    def payload_estimate(self) -> float:
+        """The payload mass the controller's model carries now [kg] (nan without adaptation)."""
+        if self.payload is None:
+            return float("nan")
+        return self.payload.mass
 
     def _step_in(self, obs: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not self._ready:
@@ -212,14 +274,42 @@ class _ObserverController:
                 )
         self._last_time = t
         self.observer.correct(q_meas)
+        self._estimate = self.observer.estimate
         return q_ref, qd_ref, qdd_ref
+
+    def _model_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """M(q̂) and b(q̂, q̂̇) of the model now, after this sample's payload update."""
+        q_hat, qd_hat = self._estimate
+        M, bias = self.model.mass_matrix_and_bias(q_hat, qd_hat)
+        if self.payload is None:
+            return M, bias
+        pred = self.predictor
+        assert pred is not None
+        qdd_hat = np.linalg.solve(M, pred.joint_torque + pred.disturbance - bias)
+        delta, shift = self.payload.update(q_hat, qd_hat, qdd_hat, pred.disturbance)
+        if delta == 0.0:
+            return M, bias
+        pred.shift_disturbance(shift)
+        self._use_payload(self.payload.mass)
+        return self.model.mass_matrix_and_bias(q_hat, qd_hat)
 
     def _step_out(self, tau: np.ndarray) -> np.ndarray:
         limit = self.torque_limit
+        if self.predictor is not None:
+            drive = self.predictor.drive
+            if self.invert_lag:
+                alpha = drive.alpha
+                raw = (tau - alpha * self.predictor.joint_torque) / (drive.gain * (1.0 - alpha))
+            else:
+                raw = tau / drive.gain
+            self._saturated = np.abs(raw) > limit
+            command = np.clip(raw, -limit, limit)
+            self.predictor.predict(command)
+            return command
         if self.structure == "reference":
             # (2.7): the plant gets τ_RC + τ_RO, τ_RO = −L_D q̃̇_obs − L q̃_obs; the
             # model (the reference) runs on τ_RC alone
-            total = tau - self.observer.correction
+            total = tau - self.observer.correction  # type: ignore[union-attr]
             self._saturated = np.abs(total) > limit
             self.observer.predict(np.clip(tau, -limit, limit))
             return np.clip(total, -limit, limit)
@@ -242,6 +332,9 @@ class _ObserverController:
 class MRCController(_ObserverController):
     """The paper's observer-based backstepping ("MRC") controller, (3.2).
 
+    With the predictor observer the law also cancels the disturbance estimate:
+    τ = M(q̂)(q̈_d + K_P q̃ + K_D q̃̇) + b(q̂, q̂̇) − d̂.
+
     Args:
         model: the model the controller and its observer carry (nominal parameters).
         gains: K_P, K_D of (3.2).
@@ -250,8 +343,9 @@ class MRCController(_ObserverController):
             :attr:`hydroarm.actuators.ActuatorParams.command_limit`.
         **options: the shared keyword options of the observer and its use
             (``period``, ``substeps``, ``actuator_lag``, ``measurement_delay``,
-            ``structure``, ``observer_init``, ``observer_integrator``), documented
-            in :class:`_ObserverController`.
+            ``structure``, ``observer_init``, ``observer_integrator``,
+            ``predictor``, ``invert_lag``, ``payload``), documented in
+            :class:`_ObserverController`.
     """
 
     def __init__(
@@ -267,21 +361,20 @@ class MRCController(_ObserverController):
         self.gains = gains
         self._KP = np.array(gains.K_P)
         self._KD = np.array(gains.K_D)
-        self._estimate = (np.zeros(3), np.zeros(3))
 
     def reset(self, obs: Mapping[str, Any]) -> None:
         """Start at the first sample: the observer takes the measured position at rest."""
         self._start(obs)
-        self._estimate = self.observer.estimate
 
     def __call__(self, obs: Mapping[str, Any]) -> np.ndarray:
         """Joint torque command (3,) [N·m] for this sample, clipped to the limit."""
         q_ref, qd_ref, qdd_ref = self._step_in(obs)
-        q_hat, qd_hat = self.observer.estimate
-        self._estimate = (q_hat, qd_hat)
+        q_hat, qd_hat = self._estimate
         e, ed = q_ref - q_hat, qd_ref - qd_hat
-        M, bias = self.model.mass_matrix_and_bias(q_hat, qd_hat)
+        M, bias = self._model_terms()
         tau = M @ (qdd_ref + self._KP * e + self._KD * ed) + bias
+        if self.predictor is not None:
+            tau = tau - self.predictor.disturbance
         return self._step_out(tau)
 
 
@@ -316,13 +409,11 @@ class PIDController(_ObserverController):
         self._KD = np.array(gains.K_D)
         self._KI = np.array(gains.K_I)
         self._integral = np.zeros(3)
-        self._estimate = (np.zeros(3), np.zeros(3))
 
     def reset(self, obs: Mapping[str, Any]) -> None:
         """Start at the first sample: observer at the measured position, integral zero."""
         self._start(obs)
         self._integral = np.zeros(3)
-        self._estimate = self.observer.estimate
 
     @property
     def integral(self) -> np.ndarray:
@@ -332,8 +423,9 @@ class PIDController(_ObserverController):
     def __call__(self, obs: Mapping[str, Any]) -> np.ndarray:
         """Joint torque command (3,) [N·m] for this sample, clipped to the limit."""
         q_ref, qd_ref, _ = self._step_in(obs)
-        q_hat, qd_hat = self.observer.estimate
-        self._estimate = (q_hat, qd_hat)
+        q_hat, qd_hat = self._estimate
+        if self.payload is not None:
+            self._model_terms()  # the shared observer's model follows the estimate
         e, ed = q_ref - q_hat, qd_ref - qd_hat
         grow = ~self._saturated if self.anti_windup else np.ones(3, dtype=bool)
         self._integral = self._integral + np.where(grow, e * self.period, 0.0)
@@ -344,6 +436,11 @@ class PIDController(_ObserverController):
 @dataclass(frozen=True)
 class ControllerOptions:
     """How the controllers are implemented where the paper leaves it open.
+
+    The defaults are the working design (docs/reproduction.md): the predictor
+    observer at ω_o = 8 rad/s with the drive's lag and the sensor latency
+    compensated, the lag inverted, disturbance estimate and payload adaptation on.
+    :meth:`paper` gives the paper's literal reading.
 
     Attributes:
         structure: where the observer's PD term acts: "reference" (the paper's
@@ -358,17 +455,72 @@ class ControllerOptions:
         observer_init: where the estimate starts, "measurement" or "reference".
         observer_integrator: "analytic" (RK4 of the analytic model, the default) or
             "mujoco" (MuJoCo's RK4 on the same equations, at native speed).
+        observer: "pd" (the paper's continuous PD observer, discretised as in
+            :class:`~hydroarm.observer.PDObserver`) or "predictor" (the working
+            design, :class:`~hydroarm.observer.PredictorObserver`; then
+            ``model_actuator_lag`` and ``compensate_sensor_delay`` switch its drive
+            lag and its Smith prediction, and ``structure`` does not apply).
+        observer_gains: the predictor's correction gains: "bandwidth" (every error
+            pole at z = exp(−ω_o T)) or "table2" (the poles of the paper's PD
+            observer with Table 2's L, L_D at the trajectory's start).
+        observer_bandwidth: ω_o [rad/s] of "bandwidth", > 0.
+        disturbance_estimate: the predictor estimates a disturbance torque d̂ (an
+            extended state) and the MRC law cancels it.
+        invert_actuator_lag: the drive inverts its nominal lag over one period so
+            that the joint torque reaches the law's value at the period's end.
+        payload_adaptation: estimate the payload at the tool tip online
+            (:mod:`hydroarm.adaptation`) and carry it in the model.
+        payload_time_constant: τ_m [s] of the payload estimate, > 0.
+        payload_known: the controller's model is told the plant's payload mass (a
+            reading of §4.2, measured as a switch).
     """
 
     structure: Structure = "reference"
-    model_actuator_lag: bool = False
-    compensate_sensor_delay: bool = False
+    model_actuator_lag: bool = True
+    compensate_sensor_delay: bool = True
     substeps: int = 5
     pid_anti_windup: bool = False
     observer_init: ObserverInit = "measurement"
     observer_integrator: Integrator = "analytic"
+    observer: ObserverKind = "predictor"
+    observer_gains: ObserverDesign = "bandwidth"
+    observer_bandwidth: float = 8.0
+    disturbance_estimate: bool = True
+    invert_actuator_lag: bool = True
+    payload_adaptation: bool = True
+    payload_time_constant: float = 0.3
+    payload_known: bool = False
+
+    @classmethod
+    def paper(cls) -> ControllerOptions:
+        """The paper's literal reading (``tasks/paper/``).
+
+        The continuous PD observer of (2.7), no delay compensation, no disturbance
+        estimate, no adaptation.
+        """
+        return cls(
+            model_actuator_lag=False,
+            compensate_sensor_delay=False,
+            observer="pd",
+            invert_actuator_lag=False,
+            payload_adaptation=False,
+        )
 
     def __post_init__(self) -> None:
+        if self.observer not in OBSERVER_KINDS:
+            raise ParameterError(f"observer must be one of {OBSERVER_KINDS}, got {self.observer!r}")
+        if self.observer_gains not in OBSERVER_DESIGNS:
+            raise ParameterError(
+                f"observer_gains must be one of {OBSERVER_DESIGNS}, got {self.observer_gains!r}"
+            )
+        for name in ("observer_bandwidth", "payload_time_constant"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ParameterError(f"{name} must be > 0, got {value!r}")
+        if self.payload_adaptation and self.observer != "predictor":
+            raise ParameterError('payload_adaptation needs observer = "predictor"')
+        if self.payload_adaptation and self.payload_known:
+            raise ParameterError("payload_adaptation and payload_known exclude each other")
         if self.observer_init not in OBSERVER_INITS:
             raise ParameterError(
                 f"observer_init must be one of {OBSERVER_INITS}, got {self.observer_init!r}"

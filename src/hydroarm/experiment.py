@@ -27,10 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from hydroarm import metrics, plots, trajectories
+from hydroarm.adaptation import PayloadAdaptation, PayloadEstimator
 from hydroarm.controllers import MRCController, PIDController
+from hydroarm.drive import DriveModel
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.episode import Episode, run_episode
-from hydroarm.params import Water
+from hydroarm.observer import PredictorObserver, SampledGains, bandwidth_gains, table2_gains
+from hydroarm.params import Payload, Water
 from hydroarm.suite.tracking import EnvConfig
 from hydroarm.taskfile import Experiment, dumps
 
@@ -52,12 +55,21 @@ def transient_cutoff(env: EnvConfig) -> float:
 def make_policy(exp: Experiment, name: str) -> MRCController | PIDController:
     """The controller ``name`` ("mrc" or "pid") with the experiment's gains.
 
-    Its internal model is the nominal arm (the paper's, no payload) in still sea
-    water: the controller knows neither the plant's uncertainty, payload nor current.
+    Its internal model is the nominal arm (the paper's, no payload unless
+    ``payload_known``) in still sea water: the controller knows neither the plant's
+    uncertainty, payload nor current.
     """
     env, opt = exp.env, exp.options
-    model = AnalyticModel(env.nominal_arm(), Water())
-    common = dict(
+    arm = env.nominal_arm()
+    if opt.payload_known and env.payload > 0:
+        arm = dataclasses.replace(arm, payload=Payload(env.payload))
+    model = AnalyticModel(arm, Water())
+    delay = (
+        env.sensor.delay_samples
+        if opt.compensate_sensor_delay and env.sensor.response_model == "delay"
+        else 0
+    )
+    common: dict = dict(
         # the largest joint torque the driver can command before the motor saturates
         torque_limit=env.actuator.command_limit,
         period=env.control_period,
@@ -68,10 +80,24 @@ def make_policy(exp: Experiment, name: str) -> MRCController | PIDController:
         actuator_lag=env.actuator.delay
         if opt.model_actuator_lag and env.actuator.delay_model == "lag"
         else 0.0,
-        measurement_delay=env.sensor.delay_samples
-        if opt.compensate_sensor_delay and env.sensor.response_model == "delay"
-        else 0,
+        measurement_delay=delay,
     )
+    if opt.observer == "predictor":
+        common["predictor"] = PredictorObserver(
+            model,
+            predictor_gains(exp),
+            DriveModel.of(env.actuator, model_lag=opt.model_actuator_lag),
+            substeps=opt.substeps,
+            measurement_delay=delay,
+            integrator=opt.observer_integrator,
+        )
+        common["invert_lag"] = opt.invert_actuator_lag
+        if opt.payload_adaptation:
+            common["payload"] = PayloadEstimator(
+                arm,
+                PayloadAdaptation(time_constant=opt.payload_time_constant),
+                period=env.control_period,
+            )
     if name == "mrc":
         return MRCController(model, exp.mrc, exp.observer, **common)
     if name == "pid":
@@ -79,6 +105,25 @@ def make_policy(exp: Experiment, name: str) -> MRCController | PIDController:
             exp.pid, exp.observer, model, anti_windup=opt.pid_anti_windup, **common
         )
     raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
+
+
+def predictor_gains(exp: Experiment) -> SampledGains:
+    """The predictor observer's correction gains for the experiment's options."""
+    env, opt = exp.env, exp.options
+    if opt.observer_gains == "table2":
+        model = AnalyticModel(env.nominal_arm(), Water())
+        q0 = trajectories.initial_joints(
+            env.nominal_arm(), env.trajectory(), (0.0, 0.0, 0.0), elbow=env.elbow
+        )
+        return table2_gains(
+            env.control_period,
+            exp.observer,
+            model.mass_matrix(q0),
+            disturbance=opt.disturbance_estimate,
+        )
+    return bandwidth_gains(
+        env.control_period, opt.observer_bandwidth, disturbance=opt.disturbance_estimate
+    )
 
 
 def episode_metrics(env: EnvConfig, ep: Episode) -> dict[str, float]:

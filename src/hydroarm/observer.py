@@ -280,3 +280,347 @@ class PDObserver:
     def correction(self) -> np.ndarray:
         """Correction torque L_D q̃̇_obs + L q̃_obs (3,) [N·m] held over this period."""
         return self._corr.copy()
+
+
+# --- the working design: a sampled PD observer that predicts through the delays ----
+
+
+@dataclass(frozen=True)
+class SampledGains:
+    """Correction gains of :class:`PredictorObserver`, per joint, dimensionless per sample.
+
+    At a sample, with the innovation ν = q_meas − q̂ [rad] (at the instant the
+    measurement refers to), the estimate is corrected by q̂ += l_q ν [rad],
+    q̂̇ += l_v ν [rad/s] and the disturbance acceleration â += l_a ν [rad/s²]
+    (the disturbance torque by d̂ += M(q̂) l_a ν).
+
+    Attributes:
+        l_q: position gain (3,) [1].
+        l_v: velocity gain (3,) [1/s].
+        l_a: disturbance gain (3,) [1/s²] (zeros: no disturbance estimate).
+    """
+
+    l_q: Diag
+    l_v: Diag
+    l_a: Diag = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name in ("l_q", "l_v", "l_a"):
+            arr = vector(name, getattr(self, name), 3)
+            object.__setattr__(self, name, tuple(float(x) for x in arr))
+
+
+def sampled_transition(period: float, *, disturbance: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Per-joint transition Φ and output row H of the observer's error model.
+
+    The state is (q [rad], q̇ [rad/s]) and, with ``disturbance``, a constant
+    acceleration a [rad/s²] the model lacks; over one period T of exact prediction,
+    an error evolves by Φ = [[1, T, T²/2], [0, 1, T], [0, 0, 1]] (or its upper 2×2).
+
+    Returns:
+        (Φ (n, n), H (1, n)), n = 3 or 2.
+    """
+    T = float(period)
+    phi = np.array([[1.0, T, 0.5 * T * T], [0.0, 1.0, T], [0.0, 0.0, 1.0]])
+    n = 3 if disturbance else 2
+    return phi[:n, :n], np.eye(1, n)
+
+
+def design_sampled_gains(
+    period: float, poles: np.ndarray, *, disturbance: bool = True
+) -> tuple[float, float, float]:
+    """One joint's (l_q, l_v, l_a) that place the error poles of the sampled observer.
+
+    The prior error (just before a correction) evolves as
+    ẽ_{k+1} = Φ (I − l H) ẽ_k = (Φ − (Φ l) H) ẽ_k; ``scipy.signal.place_poles``
+    places the eigenvalues of Φ − K H, then l = Φ⁻¹ K.
+
+    Args:
+        period: sample period T [s].
+        poles: the wanted z-plane poles, 3 (with disturbance) or 2, |z| < 1.
+        disturbance: include the disturbance state.
+
+    Returns:
+        (l_q, l_v, l_a) with l_a = 0 without disturbance.
+    """
+    from scipy import signal
+
+    phi, H = sampled_transition(period, disturbance=disturbance)
+    poles = np.asarray(poles, dtype=complex)
+    if poles.shape != (phi.shape[0],) or np.any(np.abs(poles) >= 1.0):
+        raise ParameterError(
+            f"need {phi.shape[0]} observer poles inside the unit circle, got {poles.tolist()}"
+        )
+    if np.allclose(poles.imag, 0.0):
+        poles = poles.real
+    # place_poles refuses repeated poles beyond the input rank: Ackermann by hand
+    # is not needed, spread a repeated pole by a hair
+    uniq = np.array(poles, dtype=complex)
+    for i in range(len(uniq)):
+        for j in range(i):
+            if abs(uniq[i] - uniq[j]) < 1e-9:
+                uniq[i] = uniq[i] * (1.0 - 1e-6 * (i + 1))
+    if np.allclose(uniq.imag, 0.0):
+        uniq = uniq.real
+    K = signal.place_poles(phi.T, H.T, uniq).gain_matrix.T[:, 0]
+    gains = np.linalg.solve(phi, K)
+    l_a = float(gains[2]) if disturbance else 0.0
+    return float(gains[0]), float(gains[1]), l_a
+
+
+def bandwidth_gains(period: float, bandwidth: float, *, disturbance: bool = True) -> SampledGains:
+    """Gains placing every error pole at z = exp(−bandwidth·T), the same on each joint.
+
+    Args:
+        period: sample period T [s].
+        bandwidth: the observer's error decay rate ω_o [rad/s], > 0.
+        disturbance: estimate the disturbance too.
+    """
+    if not (math.isfinite(bandwidth) and bandwidth > 0.0):
+        raise ParameterError(f"observer bandwidth must be > 0 rad/s, got {bandwidth!r}")
+    n = 3 if disturbance else 2
+    z = math.exp(-bandwidth * period)
+    l_q, l_v, l_a = design_sampled_gains(period, np.full(n, z), disturbance=disturbance)
+    return SampledGains((l_q,) * 3, (l_v,) * 3, (l_a,) * 3)
+
+
+def table2_gains(
+    period: float,
+    gains: ObserverGains,
+    inertia: np.ndarray,
+    *,
+    disturbance: bool = True,
+    disturbance_rate: float | None = None,
+) -> SampledGains:
+    """Gains whose error poles are those of the paper's continuous PD observer.
+
+    Joint j of the continuous observer (3.2) with Table 2's L, L_D has the error
+    dynamics m_j ë + L_D,j ė + L_j e = 0, m_j the diagonal of the inertia at a
+    stated configuration; its roots s map to z = exp(sT). The disturbance pole
+    (if any) sits at z = exp(−r T), r = ``disturbance_rate`` [rad/s], by default the
+    slower root's decay rate.
+
+    Args:
+        period: sample period T [s].
+        gains: the PD observer's L, L_D.
+        inertia: the joint-space inertia (3, 3) [kg·m²] the roots are taken at.
+        disturbance: estimate the disturbance too.
+        disturbance_rate: decay rate of the disturbance pole [rad/s].
+    """
+    inertia = np.asarray(inertia, dtype=float)
+    cols: list[tuple[float, float, float]] = []
+    for j in range(3):
+        roots = np.roots([inertia[j, j], gains.L_D[j], gains.L[j]])
+        z = list(np.exp(roots * period))
+        if disturbance:
+            rate = disturbance_rate if disturbance_rate is not None else float(-roots.real.max())
+            z.append(math.exp(-rate * period))
+        cols.append(design_sampled_gains(period, np.array(z), disturbance=disturbance))
+    l_q, l_v, l_a = zip(*cols, strict=True)
+    return SampledGains(l_q, l_v, l_a)  # type: ignore[arg-type]
+
+
+class PredictorObserver:
+    """The sampled PD observer of the working design, predicting through the delays.
+
+    It runs the arm's model between samples and corrects it at each sample from the
+    position error alone (the paper's structure: model plus PD correction), but
+
+    * **in discrete time**: the correction is applied to the state at the sample
+      (position, velocity and, optionally, a disturbance torque d̂ the model lacks)
+      with gains placed so that the sampled error dynamics are stable
+      (:func:`design_sampled_gains`); no backward difference is taken, the velocity
+      correction comes from the same position innovation;
+    * **at the right instant** (a Smith predictor): a reading delayed by n samples
+      corrects the estimate at the instant it refers to; that estimate is then
+      re-predicted to now through the n commands sent since;
+    * **with the drive's lag**: the model's input torque passes through the
+      nominal first-order lag of :class:`hydroarm.drive.DriveModel` from the
+      clipped commands actually sent.
+
+    The model's equation between samples: M(q̂) q̂̈ + b(q̂, q̂̇) = τ̂_a + d̂, with τ̂_a
+    the drive's predicted joint torque and d̂ held.
+
+    Args:
+        model: the model the observer runs; :meth:`set_model` replaces it (payload
+            adaptation), keeping the estimate.
+        gains: sampled correction gains.
+        drive: the drive model (lag, gain, limit, period).
+        substeps: RK4 steps per period, ≥ 1.
+        measurement_delay: latency of a reading in samples, ≥ 0.
+        integrator: "analytic" (the model's RK4) or "mujoco" (MuJoCo's RK4 on a
+            ``paper``-mode model of the same arm; see :class:`PDObserver`).
+    """
+
+    def __init__(
+        self,
+        model: AnalyticModel,
+        gains: SampledGains,
+        drive: Any,
+        *,
+        substeps: int = 5,
+        measurement_delay: int = 0,
+        integrator: Integrator = "analytic",
+    ) -> None:
+        if integrator not in INTEGRATORS:
+            raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+        if int(measurement_delay) != measurement_delay or measurement_delay < 0:
+            raise ParameterError(
+                f"measurement_delay must be an integer >= 0, got {measurement_delay!r}"
+            )
+        if int(substeps) != substeps or substeps < 1:
+            raise ParameterError(f"substeps must be an integer >= 1, got {substeps!r}")
+        self.gains = gains
+        self.drive = drive
+        self.period = drive.period
+        self.substeps = int(substeps)
+        self.measurement_delay = int(measurement_delay)
+        self.integrator = integrator
+        self._lq = np.array(gains.l_q)
+        self._lv = np.array(gains.l_v)
+        self._la = np.array(gains.l_a)
+        self._mj: tuple[mujoco.MjModel, mujoco.MjData] | None = None
+        self.model = model
+        self.set_model(model)
+        self._base = (np.zeros(3), np.zeros(3), np.zeros(3))  # q, q̇, τ_a at t_b
+        self._next_base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._pending: deque[np.ndarray] = deque()  # commands sent at t_b, t_b+1, …
+        self._now = (np.zeros(3), np.zeros(3), np.zeros(3))
+        self._d = np.zeros(3)
+        self._err = np.zeros(3)
+        self._samples = 0
+        self._ready = False
+
+    def set_model(self, model: AnalyticModel) -> None:
+        """Run ``model`` from now on (e.g. with an updated payload estimate)."""
+        self.model = model
+        if self.integrator == "mujoco":
+            payload = model.arm.payload
+            if self._mj is None:
+                arm = model.arm if payload is not None else _with_unit_payload(model.arm)
+                mj_model = plant.build_model(
+                    arm,
+                    model.water,
+                    mode="paper",
+                    timestep=self.period / self.substeps,
+                    integrator="RK4",
+                    gravity=model.gravity,
+                )
+                self._mj = (mj_model, mujoco.MjData(mj_model))
+                self._payload_body = mujoco.mj_name2id(
+                    mj_model, mujoco.mjtObj.mjOBJ_BODY, "payload"
+                )
+            m, _ = self._mj
+            mass = 0.0 if payload is None else payload.mass
+            inertia = 0.0 if payload is None else payload.inertia
+            m.body_mass[self._payload_body] = mass
+            m.body_inertia[self._payload_body] = inertia
+
+    def reset(self, q_meas0: np.ndarray) -> None:
+        """Start at the first reading q_meas0 (3,) [rad], at rest, drive idle, d̂ = 0."""
+        q0 = vector("q_meas0", q_meas0, 3)
+        self._base = (q0.copy(), np.zeros(3), np.zeros(3))
+        self._next_base = None
+        self._pending = deque()
+        self._now = (q0.copy(), np.zeros(3), np.zeros(3))
+        self._d = np.zeros(3)
+        self._err = np.zeros(3)
+        self._samples = 0
+        self._ready = True
+
+    def _check(self) -> None:
+        if not self._ready:
+            raise RuntimeError("call reset(q_meas0) first")
+
+    def correct(self, q_meas: np.ndarray) -> None:
+        """Take this sample's reading (3,) [rad]; the estimate now is then available.
+
+        The reading refers to ``measurement_delay`` samples ago; readings that refer
+        to before the start (the sensor's primed delay line) are skipped.
+        """
+        self._check()
+        q_meas = vector("q_meas", q_meas, 3)
+        refers_to = self._samples - self.measurement_delay
+        self._samples += 1
+        q, qd, tau_a = self._base
+        if refers_to >= 0:
+            # the base is at the instant the reading refers to
+            err = q_meas - q
+            self._err = err
+            if np.any(self._la):
+                M, _ = self.model.mass_matrix_and_bias(q, qd)
+                self._d = self._d + M @ (self._la * err)
+            q = q + self._lq * err
+            qd = qd + self._lv * err
+            self._base = (q, qd, tau_a)
+        # re-predict to now through the commands sent since the base
+        state = self._base
+        self._next_base = None
+        for i, command in enumerate(self._pending):
+            state = self._advance(state, command)
+            if i == 0:
+                self._next_base = state
+        self._now = state
+
+    def predict(self, command: np.ndarray) -> None:
+        """Record the (clipped) command (3,) [N·m] sent now, held over the coming period."""
+        self._check()
+        command = vector("command", command, 3)
+        self._pending.append(command)
+        if len(self._pending) > self.measurement_delay:
+            first = self._pending.popleft()
+            if self._next_base is not None:
+                self._base = self._next_base
+            else:
+                self._base = self._advance(self._base, first)
+            self._next_base = None
+
+    def shift_disturbance(self, delta: np.ndarray) -> None:
+        """Add ``delta`` (3,) [N·m] to d̂ (a re-labelling when the model changes)."""
+        self._d = self._d + vector("delta", delta, 3)
+
+    def _advance(
+        self, state: tuple[np.ndarray, np.ndarray, np.ndarray], command: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        q, qd, tau_a = state
+        dt = self.period / self.substeps
+        for _ in range(self.substeps):
+            mean, tau_a = self.drive.advance(tau_a, command, dt)
+            q, qd = self._step(q, qd, mean + self._d, dt)
+        return q, qd, tau_a
+
+    def _step(
+        self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        if self._mj is None:
+            return self.model.step_rk4(q, qd, tau, dt)
+        m, d = self._mj
+        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
+        mujoco.mj_step(m, d)
+        return d.qpos.copy(), d.qvel.copy()
+
+    @property
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q̂ [rad], q̂̇ [rad/s]) now, each (3,), copies."""
+        return self._now[0].copy(), self._now[1].copy()
+
+    @property
+    def joint_torque(self) -> np.ndarray:
+        """The drive's predicted joint torque τ̂_a (3,) [N·m] now."""
+        return self._now[2].copy()
+
+    @property
+    def disturbance(self) -> np.ndarray:
+        """The disturbance torque estimate d̂ (3,) [N·m]."""
+        return self._d.copy()
+
+    @property
+    def error(self) -> np.ndarray:
+        """The last innovation q_meas − q̂ (3,) [rad], at the instant the reading refers to."""
+        return self._err.copy()
+
+
+def _with_unit_payload(arm: Any) -> Any:
+    from hydroarm.params import Payload
+
+    return dataclasses.replace(arm, payload=Payload(1.0))

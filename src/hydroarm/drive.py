@@ -1,0 +1,129 @@
+"""What the controller knows of its drive: the actuator lag, gain and limit, nominally.
+
+The plant's actuators (:mod:`hydroarm.actuators`) turn the controller's action, a
+joint torque command c [N·m], into a motor command c/s clipped to ±saturation
+(s = η·N if the driver compensates its efficiency, else N), which MuJoCo passes
+through the first-order lag of time constant τ:
+
+    τ̇_a = (k·clip(c, ±c_max) − τ_a)/τ,   k = η·N/s,
+
+τ_a the joint torque [N·m], k the joint torque per unit of command (1 with the
+efficiency compensated, η without), c_max the command limit. A :class:`DriveModel`
+holds the nominal τ, k and c_max and does two things with them:
+
+* **predicts** τ_a over a control period under a held command (exactly: the
+  solution of the linear ODE), for the observer's model (delay switch (a) of the
+  working design: the observer's model carries the lag and the known efficiency);
+* **inverts** the lag over one period (switch (c)): the command held over [t_k,
+  t_k + T] that brings τ_a from its value at t_k to a target at t_k + T,
+
+      c = (τ_target − α τ_a(t_k)) / (k (1 − α)),   α = exp(−T/τ),
+
+  clipped at ±c_max (so the target is reached only within the motor's limit).
+
+A real arm's drive needs for this: the lag's time constant (identified from a step
+response of the motor current loop and gear), the gain k (gear ratio and
+efficiency), the saturation, and the joint torque τ_a(t_k), which this model
+reconstructs from the commands already sent (the same as a torque sensor would give
+if the nominal lag is right).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hydroarm.actuators import ActuatorParams
+from hydroarm.params import ParameterError
+
+
+@dataclass(frozen=True)
+class DriveModel:
+    """The nominal joint drive, as the controller models it.
+
+    Attributes:
+        lag: time constant τ of the first-order lag [s], ≥ 0 (0: no lag).
+        gain: joint torque per unit of command k [N·m/N·m], > 0.
+        limit: command limit c_max [N·m, joint side], > 0.
+        period: control period T [s], > 0.
+    """
+
+    lag: float = 0.0
+    gain: float = 1.0
+    limit: float = math.inf
+    period: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name, low, strict in (
+            ("lag", 0.0, False),
+            ("gain", 0.0, True),
+            ("limit", 0.0, True),
+            ("period", 0.0, True),
+        ):
+            value = float(getattr(self, name))
+            if math.isnan(value) or value < low or (strict and value == low):
+                bound = f"> {low}" if strict else f">= {low}"
+                raise ParameterError(f"drive {name} must be {bound}, got {value!r}")
+            object.__setattr__(self, name, value)
+        if math.isinf(self.lag) or math.isinf(self.period) or math.isinf(self.gain):
+            raise ParameterError("drive lag, gain and period must be finite")
+
+    @classmethod
+    def of(
+        cls, params: ActuatorParams, *, model_lag: bool = True, known_efficiency: bool = True
+    ) -> DriveModel:
+        """The drive of ``params`` as the controller knows it.
+
+        Args:
+            params: the actuator characteristics (their nominal values).
+            model_lag: include the first-order lag (for the "transport" delay model
+                there is no lag to model and this has no effect).
+            known_efficiency: the model knows the efficiency loss (k = η when the
+                driver does not compensate it); False models k = 1 always.
+        """
+        lag = params.delay if (model_lag and params.delay_model == "lag") else 0.0
+        if params.compensate_efficiency or not known_efficiency:
+            gain = 1.0
+        else:
+            gain = params.efficiency
+        return cls(lag=lag, gain=gain, limit=params.command_limit, period=params.control_period)
+
+    @property
+    def alpha(self) -> float:
+        """exp(−T/τ): the share of τ_a(t_k) left at t_k + T (0 without lag)."""
+        return math.exp(-self.period / self.lag) if self.lag > 0.0 else 0.0
+
+    def clip(self, command: np.ndarray) -> np.ndarray:
+        """The command (3,) [N·m] clipped to ±limit, as the driver will clip it."""
+        return np.clip(command, -self.limit, self.limit)
+
+    def advance(
+        self, tau_a: np.ndarray, command: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The joint torque over ``dt`` [s] under a held (clipped) command.
+
+        Args:
+            tau_a: joint torque at the start (3,) [N·m].
+            command: the clipped command held over dt (3,) [N·m].
+            dt: interval [s], > 0.
+
+        Returns:
+            (mean over the interval, value at its end), each (3,) [N·m].
+        """
+        target = self.gain * command
+        if self.lag == 0.0:
+            return target, target
+        decay = math.exp(-dt / self.lag)
+        gap = tau_a - target
+        return target + gap * (self.lag / dt) * (1.0 - decay), target + gap * decay
+
+    def invert(self, tau_a: np.ndarray, tau_target: np.ndarray) -> np.ndarray:
+        """The command (3,) [N·m], clipped, that takes τ_a to ``tau_target`` in one period."""
+        alpha = self.alpha
+        return self.clip((tau_target - alpha * tau_a) / (self.gain * (1.0 - alpha)))
+
+    def command_for(self, tau_target: np.ndarray) -> np.ndarray:
+        """Without inversion: the command (3,) whose steady torque is ``tau_target``."""
+        return self.clip(tau_target / self.gain)
