@@ -114,9 +114,10 @@ class PIDGains(GainsMixin):
 
     @classmethod
     def paper(cls) -> PIDGains:
-        """Table 2 as typeset: K_P = diag(60, 80, 75), K_D = diag(35, 40, 50), K_I = diag(1, 1.5, 2).
+        """Table 2 as typeset: K_P = diag(60, 80, 75), K_D = diag(35, 40, 50).
 
-        (docs/errata.md: the text extraction had suggested K_I = diag(3, 5, 8).)
+        K_I = diag(1, 1.5, 2) (docs/errata.md: the text extraction had suggested
+        K_I = diag(3, 5, 8)).
         """
         return cls()
 

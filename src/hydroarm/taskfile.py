@@ -13,9 +13,14 @@ A task file names every knob of a run. Its tables and keys (units in brackets):
                   [N·m, motor side], gear_ratio, control_period [s]
     [sensor]      period [s], response_time [s], response_model ("delay" | "lag"),
                   noise_mean [rad], noise_std [rad]
-    [controller]  structure ("reference" | "luenberger"), model_actuator_lag,
-                  compensate_sensor_delay (true | false), substeps, pid_anti_windup
-                  (see hydroarm.controllers.ControllerOptions)
+    [controller]  observer ("predictor" | "pd"), observer_gains ("bandwidth" |
+                  "table2"), observer_bandwidth [rad/s], disturbance_estimate,
+                  model_actuator_lag, compensate_sensor_delay, invert_actuator_lag,
+                  payload_adaptation, payload_known (true | false),
+                  payload_time_constant [s], structure ("reference" | "luenberger"),
+                  substeps, pid_anti_windup, observer_init, observer_integrator
+                  (see hydroarm.controllers.ControllerOptions; defaults: the working
+                  design, ControllerOptions.paper() the paper's literal reading)
     [controller.mrc]  K_P, K_D: diagonals of the backstepping law (3.2)
     [controller.pid]  K_P, K_I, K_D: diagonals of the PID law (4.1)
     [observer]    L, L_D: diagonals of the PD observer (3.2)
