@@ -26,6 +26,8 @@ TASK_TABLES = {"task", "plant", "actuator", "sensor", "controller", "observer"}
 TASK_FILES = sorted(
     p for p in TASKS.glob("*.toml") if set(tomllib.loads(p.read_text())) <= TASK_TABLES
 )
+#: the paper's four tasks with its literal reading (the working design is in tasks/)
+PAPER_FILES = sorted((TASKS / "paper").glob("*.toml"))
 PAPER_DURATION = {
     "line": trajectories.Line.paper().duration,
     "circle": trajectories.Circle.paper().duration,
@@ -55,9 +57,31 @@ def test_every_task_file_parses(path: Path) -> None:
     assert exp.mrc == MRCGains.paper()
     assert exp.pid == PIDGains.paper()
     assert exp.observer == ObserverGains.paper()
+    # the shipped tasks run the working design, the defaults of ControllerOptions
+    assert exp.options == ControllerOptions()
     # and they round-trip
     again = taskfile.parse(tomllib.loads(taskfile.dumps(exp)), source=exp.source)
     assert again == exp
+
+
+def test_paper_folder_holds_the_same_four_tasks_with_the_literal_reading() -> None:
+    assert [p.name for p in PAPER_FILES] == [
+        "circle_disturbed.toml",
+        "circle_ideal.toml",
+        "line_disturbed.toml",
+        "line_ideal.toml",
+    ]
+    for path in PAPER_FILES:
+        literal, working = taskfile.load(path), taskfile.load(TASKS / path.name)
+        # every physical setting and gain the same, only the controller's build differs
+        assert literal.env == working.env
+        assert (literal.mrc, literal.pid, literal.observer) == (
+            working.mrc,
+            working.pid,
+            working.observer,
+        )
+        assert literal.options == ControllerOptions.paper()
+        assert literal.options.observer == "pd" and not literal.options.payload_adaptation
 
 
 def _changed_everywhere() -> Experiment:

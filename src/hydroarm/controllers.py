@@ -299,10 +299,11 @@ class _ObserverController:
         if self.predictor is not None:
             drive = self.predictor.drive
             if self.invert_lag:
-                alpha = drive.alpha
-                raw = (tau - alpha * self.predictor.joint_torque) / (drive.gain * (1.0 - alpha))
+                raw = drive.inverse(self.predictor.joint_torque, tau)
             else:
                 raw = tau / drive.gain
+            # the drive's limit is the driver's (ActuatorParams.command_limit)
+            limit = np.minimum(limit, drive.limit)
             self._saturated = np.abs(raw) > limit
             command = np.clip(raw, -limit, limit)
             self.predictor.predict(command)
@@ -503,6 +504,7 @@ class ControllerOptions:
             model_actuator_lag=False,
             compensate_sensor_delay=False,
             observer="pd",
+            disturbance_estimate=False,
             invert_actuator_lag=False,
             payload_adaptation=False,
         )

@@ -119,11 +119,15 @@ class DriveModel:
         gap = tau_a - target
         return target + gap * (self.lag / dt) * (1.0 - decay), target + gap * decay
 
-    def invert(self, tau_a: np.ndarray, tau_target: np.ndarray) -> np.ndarray:
-        """The command (3,) [N·m], clipped, that takes τ_a to ``tau_target`` in one period."""
+    def inverse(self, tau_a: np.ndarray, tau_target: np.ndarray) -> np.ndarray:
+        """The command (3,) [N·m], not clipped, that takes τ_a to ``tau_target`` in one period."""
         alpha = self.alpha
-        return self.clip((tau_target - alpha * tau_a) / (self.gain * (1.0 - alpha)))
+        return (tau_target - alpha * tau_a) / (self.gain * (1.0 - alpha))
+
+    def invert(self, tau_a: np.ndarray, tau_target: np.ndarray) -> np.ndarray:
+        """:meth:`inverse`, clipped to ±limit."""
+        return self.clip(self.inverse(tau_a, tau_target))
 
     def command_for(self, tau_target: np.ndarray) -> np.ndarray:
-        """Without inversion: the command (3,) whose steady torque is ``tau_target``."""
+        """Without inversion: the command (3,), clipped, whose steady torque is ``tau_target``."""
         return self.clip(tau_target / self.gain)

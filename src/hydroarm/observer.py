@@ -332,8 +332,10 @@ def design_sampled_gains(
     """One joint's (l_q, l_v, l_a) that place the error poles of the sampled observer.
 
     The prior error (just before a correction) evolves as
-    ẽ_{k+1} = Φ (I − l H) ẽ_k = (Φ − (Φ l) H) ẽ_k; ``scipy.signal.place_poles``
-    places the eigenvalues of Φ − K H, then l = Φ⁻¹ K.
+    ẽ_{k+1} = Φ (I − l H) ẽ_k = (Φ − (Φ l) H) ẽ_k. Ackermann's formula
+    (python-control's ``place_acker``, exact for repeated poles, which a
+    single-output system allows) places the eigenvalues of Φ − K H on the dual
+    pair (Φᵀ, Hᵀ); then l = Φ⁻¹ K.
 
     Args:
         period: sample period T [s].
@@ -343,7 +345,7 @@ def design_sampled_gains(
     Returns:
         (l_q, l_v, l_a) with l_a = 0 without disturbance.
     """
-    from scipy import signal
+    import control
 
     phi, H = sampled_transition(period, disturbance=disturbance)
     poles = np.asarray(poles, dtype=complex)
@@ -351,19 +353,8 @@ def design_sampled_gains(
         raise ParameterError(
             f"need {phi.shape[0]} observer poles inside the unit circle, got {poles.tolist()}"
         )
-    if np.allclose(poles.imag, 0.0):
-        poles = poles.real
-    # place_poles refuses repeated poles beyond the input rank: Ackermann by hand
-    # is not needed, spread a repeated pole by a hair
-    uniq = np.array(poles, dtype=complex)
-    for i in range(len(uniq)):
-        for j in range(i):
-            if abs(uniq[i] - uniq[j]) < 1e-9:
-                uniq[i] = uniq[i] * (1.0 - 1e-6 * (i + 1))
-    if np.allclose(uniq.imag, 0.0):
-        uniq = uniq.real
-    K = signal.place_poles(phi.T, H.T, uniq).gain_matrix.T[:, 0]
-    gains = np.linalg.solve(phi, K)
+    K = np.asarray(control.place_acker(phi.T, H.T, poles)).reshape(-1)
+    gains = np.linalg.solve(phi, K.real)
     l_a = float(gains[2]) if disturbance else 0.0
     return float(gains[0]), float(gains[1]), l_a
 

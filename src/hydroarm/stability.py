@@ -1,0 +1,941 @@
+"""Linear stability of the observers and of the sampled closed loop.
+
+Everything here is a *linear, discrete-time* analysis at the control period T
+(the paper's 0.1 s): spectral radii ρ of one-period transition matrices (ρ < 1:
+asymptotically stable), classical loop margins and robustness bounds found by
+bisection on ρ. Units are SI: q [rad], q̇ [rad/s], torques and commands [N·m]
+(joint side), T and time constants [s], masses [kg], inertias [kg·m²].
+
+Three objects are analysed.
+
+* **The old PD observer** (:class:`hydroarm.observer.PDObserver`, Luenberger
+  structure, exact model): the error e = q − q̂ between samples obeys ë = −M⁻¹ c_k
+  under the held correction c_k = L ε_k + L_D (ε_k − ε_{k−1})/T, ε_k the error the
+  observer sees at sample k (:func:`pd_observer_matrix`). The inertia M(q) couples
+  the joints, so its ρ depends on the configuration (:func:`along_trajectory`).
+* **The working design's predictor observer**
+  (:class:`hydroarm.observer.PredictorObserver`): per joint the prior error evolves
+  by Φ (I − l H) (:func:`hydroarm.observer.sampled_transition`), independent of the
+  configuration by construction (the disturbance gain is scaled by M(q̂) in the
+  code, so the per-joint error model carries no inertia).
+* **The full closed loop** (:func:`closed_loop_matrix`): plant (inertia, restoring
+  stiffness, linear damping, first-order actuator lag), sensor latency, sampling,
+  the predictor observer with its Smith prediction through the pending commands and
+  its drive model, the MRC law cancelling d̂, and the drive's lag inversion,
+  linearised at a configuration q0 about the static equilibrium in which the
+  actuators hold the restoring torque (gravity minus buoyancy).
+
+The closed loop's state just before the controller's call at t_k, in this order:
+
+* plant (δq, δq̇, δτ_a) at t_k (9);
+* the sensor's delay line δq(t_{k−1}), …, δq(t_{k−n_s}) (3 n_s), n_s the true
+  latency in samples; the reading is y_k = δq(t_{k−n_s});
+* the observer's base (q̂_b, q̂̇_b, τ̂_a,b), referring to t_{k−n}, n the latency the
+  controller compensates (9);
+* the disturbance estimate d̂ (3, held at 0 when the gains have l_a = 0);
+* the pending commands c_{k−n}, …, c_{k−1} (3 n).
+
+One period, exactly as the code does it: ν = y_k − q̂_b; q̂_b += l_q ν, q̂̇_b += l_v ν,
+d̂ += M_c (l_a ∘ ν); predict from the base through the pending commands with the
+controller's linear model M_c q̂̈ = τ̂_a + d̂ − K_c q̂ − D_c q̂̇, τ̂̇_a = (k c − τ̂_a)/τ_c
+(ZOH-exact over each period) to (q̂, q̂̇, τ̂_a) at t_k; τ = M_c(−K_P q̂ − K_D q̂̇) +
+K_c q̂ + D_c q̂̇ − d̂; c_k = (τ − α τ̂_a)/(k(1 − α)) with the lag inversion (α =
+exp(−T/τ_c)), else τ/k; the plant advances one period under c_k (ZOH), the base under
+c_{k−n}, the lists shift. Torque limits are not modelled (small deviations), and
+payload adaptation is frozen (the controller's model keeps its payload).
+
+Why the linearisation at the real equilibrium is also that of the code's start:
+all configuration-dependent factors (M(q̂) in the law and in d̂'s update, M(q̂)⁻¹ in
+the model) multiply quantities that vanish at the equilibrium (q̃, q̈, ν), so only
+M_c = M(q0), K_c = ∂g/∂q and D_c = ∂b/∂q̇ survive, whichever way the equilibrium
+torque is split between τ̂_a and d̂.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import control
+import numpy as np
+
+from hydroarm import kinematics, trajectories
+from hydroarm.controllers import MRCGains
+from hydroarm.dynamics import AnalyticModel
+from hydroarm.observer import (
+    ObserverGains,
+    SampledGains,
+    bandwidth_gains,
+    sampled_transition,
+    table2_gains,
+)
+from hydroarm.params import GRAVITY, ArmParams, ParameterError, Payload, Water
+
+#: Control and sample period of the paper [s].
+PERIOD = 0.1
+#: The actuators' first-order lag time constant [s].
+LAG = 0.2
+#: Joint torque per unit of command without efficiency compensation [1].
+DRIVE_GAIN = 0.95
+#: Sensor latency [samples].
+DELAY = 1
+#: Error decay rate of the working design's predictor observer [rad/s].
+BANDWIDTH = 8.0
+
+TrajectoryKind = Literal["line", "circle"]
+
+
+# --- small linear-algebra helpers ------------------------------------------------------
+
+
+def spectral_radius(matrix: np.ndarray) -> float:
+    """The largest |λ| over the eigenvalues of a square matrix (0 for an empty one)."""
+    matrix = np.asarray(matrix, dtype=float)
+    if matrix.size == 0:
+        return 0.0
+    return float(np.max(np.abs(np.linalg.eigvals(matrix))))
+
+
+def _zoh(a: np.ndarray, b: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation (A_d, B_d) of ẋ = A x + B u over ``period`` [s]."""
+    n, m = b.shape
+    sys = control.ss(a, b, np.zeros((1, n)), np.zeros((1, m)))
+    sysd = control.c2d(sys, period, method="zoh")
+    return np.asarray(sysd.A), np.asarray(sysd.B)
+
+
+# --- linearisation of a model at rest ----------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Linearisation:
+    """A model's joint-space linearisation at a configuration, at rest.
+
+    M δq̈ + K δq + D δq̇ = δτ about (q0, q̇ = 0) with the holding torque g(q0).
+
+    Attributes:
+        mass: M(q0) (3, 3) [kg·m²], rigid plus added mass.
+        stiffness: K = ∂g/∂q at q0 (3, 3) [N·m/rad], g the weight and buoyancy.
+        damping: D = ∂b/∂q̇ at (q0, 0) (3, 3) [N·m·s/rad], b = C q̇ + D q̇ + g
+            (the quadratic drag has no slope at rest; the linear skin friction stays).
+    """
+
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+
+    @classmethod
+    def of(cls, model: AnalyticModel, q0: np.ndarray, *, step: float = 1e-6) -> Linearisation:
+        """Linearise ``model`` at q0 (3,) [rad] by central differences of step [rad, rad/s]."""
+        q0 = np.asarray(q0, dtype=float)
+        eye = np.eye(3)
+        stiff = np.column_stack(
+            [
+                (model.restoring(q0 + step * eye[j]) - model.restoring(q0 - step * eye[j]))
+                / (2 * step)
+                for j in range(3)
+            ]
+        )
+        damp = np.column_stack(
+            [
+                (model.bias(q0, step * eye[j]) - model.bias(q0, -step * eye[j])) / (2 * step)
+                for j in range(3)
+            ]
+        )
+        return cls(model.mass_matrix(q0), stiff, damp)
+
+    @classmethod
+    def diagonal(
+        cls, mass: Sequence[float], stiffness: Sequence[float] = (0.0, 0.0, 0.0)
+    ) -> Linearisation:
+        """Decoupled joints: diagonal M [kg·m²] and K [N·m/rad], no damping."""
+        return cls(
+            np.diag(np.asarray(mass, float)),
+            np.diag(np.asarray(stiffness, float)),
+            np.zeros((3, 3)),
+        )
+
+
+def lagged_model(
+    lin: Linearisation, lag: float, gain: float, period: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One-period map of the state (δq, δq̇, δτ_a) under held command c and torque d.
+
+    Continuous: M δq̈ = δτ_a + d − K δq − D δq̇, δτ̇_a = (k c − δτ_a)/τ; with τ = 0 the
+    joint torque is k c at once (and δτ_a at the period's end is k c).
+
+    Returns:
+        (A (9, 9), B_c (9, 3), B_d (9, 3)), ZOH-exact over ``period``.
+    """
+    minv = np.linalg.inv(lin.mass)
+    z, eye = np.zeros((3, 3)), np.eye(3)
+    if lag > 0.0:
+        a = np.block(
+            [
+                [z, eye, z],
+                [-minv @ lin.stiffness, -minv @ lin.damping, minv],
+                [z, z, -eye / lag],
+            ]
+        )
+        b = np.block([[z, z], [z, minv], [gain / lag * eye, z]])
+        ad, bd = _zoh(a, b, period)
+        return ad, bd[:, :3], bd[:, 3:]
+    a = np.block([[z, eye], [-minv @ lin.stiffness, -minv @ lin.damping]])
+    b = np.vstack([z, minv])
+    ad2, bd2 = _zoh(a, b, period)
+    ad = np.zeros((9, 9))
+    ad[:6, :6] = ad2
+    b_c = np.vstack([gain * bd2, gain * eye])
+    b_d = np.vstack([bd2, z])
+    return ad, b_c, b_d
+
+
+# --- the old PD observer -----------------------------------------------------------------
+
+
+def pd_observer_matrix(
+    mass: np.ndarray,
+    gains: ObserverGains,
+    *,
+    period: float = PERIOD,
+    measurement_delay: int = DELAY,
+    compensate_delay: bool = True,
+) -> np.ndarray:
+    """One-period transition of the old PD observer's linearised error dynamics.
+
+    State x_k = (e_k, ė_k, e_{k−1}, …, e_{k−n}, ε_{k−1}), e = q − q̂ [rad, rad/s],
+    each block (3,). Between samples the correction c_k = L ε_k + L_D (ε_k − ε_{k−1})/T
+    [N·m] is held and ë = −M⁻¹ c_k (exact model: the torque and the model terms
+    cancel; the first-order differences of restoring and damping between q and q̂
+    are neglected), exactly integrated: e⁺ = e + T ė − T²/2 M⁻¹ c, ė⁺ = ė − T M⁻¹ c.
+
+    With ``compensate_delay`` (the observer's ``measurement_delay`` = n) the reading
+    q(t_{k−n}) is compared with q̂(t_{k−n}): ε_k = e_{k−n}. Without it the reading is
+    compared with q̂(t_k): ε_k = e_k − (q(t_k) − q(t_{k−n})); the plant's own motion
+    over the latency is an *exogenous* input to the error system (it biases q̂ by
+    about n T q̇ but moves no eigenvalue), so the homogeneous dynamics are those of
+    ε_k = e_k, i.e. the radius is that of n = 0 (the system analysed with the plant
+    at rest).
+
+    Args:
+        mass: M(q) (3, 3) [kg·m²] at the configuration analysed.
+        gains: Table 2's L [N·m/rad], L_D [N·m·s/rad].
+        period: sample period T [s].
+        measurement_delay: sensor latency n [samples], ≥ 0.
+        compensate_delay: compare each reading with the estimate n samples back.
+
+    Returns:
+        The transition matrix (3(n + 3), 3(n + 3)).
+    """
+    if int(measurement_delay) != measurement_delay or measurement_delay < 0:
+        raise ParameterError(f"measurement_delay must be an integer >= 0, got {measurement_delay}")
+    n = int(measurement_delay)
+    T = float(period)
+    minv = np.linalg.inv(np.asarray(mass, dtype=float))
+    L, LD = np.diag(gains.L), np.diag(gains.L_D)
+    size = 3 * (n + 3)
+    eye = np.eye(3)
+
+    def blk(i: int) -> slice:
+        return slice(3 * i, 3 * i + 3)
+
+    # block indices: 0 e_k, 1 ė_k, 2..n+1 e_{k−1}..e_{k−n}, n+2 ε_{k−1}
+    seen = 2 + n - 1 if (compensate_delay and n > 0) else 0  # block of ε_k
+    eps_prev = n + 2
+    eps = np.zeros((3, size))
+    eps[:, blk(seen)] = eye
+    prev = np.zeros((3, size))
+    prev[:, blk(eps_prev)] = eye
+    corr = (L + LD / T) @ eps - (LD / T) @ prev  # c_k as a row block
+    A = np.zeros((size, size))
+    A[blk(0), blk(0)] = eye
+    A[blk(0), blk(1)] = T * eye
+    A[blk(0)] -= 0.5 * T * T * minv @ corr
+    A[blk(1), blk(1)] = eye
+    A[blk(1)] -= T * minv @ corr
+    if n > 0:
+        A[blk(2), blk(0)] = eye  # e_k becomes e_{(k+1)−1}
+        for i in range(3, n + 2):
+            A[blk(i), blk(i - 1)] = eye
+    A[blk(eps_prev)] = eps
+    return A
+
+
+def pd_observer_radius(
+    model: AnalyticModel,
+    gains: ObserverGains,
+    q: np.ndarray,
+    *,
+    period: float = PERIOD,
+    measurement_delay: int = DELAY,
+    compensate_delay: bool = True,
+) -> float:
+    """Spectral radius of the old PD observer's error dynamics at configuration q.
+
+    See :func:`pd_observer_matrix` (which this evaluates with M = M(q) of ``model``).
+
+    Args:
+        model: the observer's (exact) model.
+        gains: L, L_D of the PD observer.
+        q: joint configuration (3,) [rad].
+        period: sample period T [s].
+        measurement_delay: sensor latency n [samples].
+        compensate_delay: compare each reading with the estimate n samples back.
+    """
+    A = pd_observer_matrix(
+        model.mass_matrix(q),
+        gains,
+        period=period,
+        measurement_delay=measurement_delay,
+        compensate_delay=compensate_delay,
+    )
+    return spectral_radius(A)
+
+
+# --- the predictor observer ------------------------------------------------------------
+
+
+def predictor_radius(
+    gains: SampledGains, period: float = PERIOD, *, disturbance: bool = True
+) -> float:
+    """The largest over the joints of ρ(Φ (I − l H)), the predictor observer's prior error map.
+
+    The radius does not depend on the configuration, the inertia, the latency (the
+    correction acts at the instant the reading refers to) or the drive: the error
+    model is the per-joint triple integrator of
+    :func:`hydroarm.observer.sampled_transition`.
+
+    Args:
+        gains: the sampled correction gains.
+        period: sample period T [s].
+        disturbance: include the disturbance state (gain l_a).
+    """
+    phi, H = sampled_transition(period, disturbance=disturbance)
+    size = phi.shape[0]
+    radius = 0.0
+    for j in range(3):
+        l_vec = np.array([gains.l_q[j], gains.l_v[j], gains.l_a[j]])[:size, None]
+        radius = max(radius, spectral_radius(phi @ (np.eye(size) - l_vec @ H)))
+    return radius
+
+
+# --- along a trajectory -------------------------------------------------------------------
+
+
+def trajectory_joints(
+    kind: TrajectoryKind, *, n: int = 50, arm: ArmParams | None = None, elbow: str = "up"
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint path (t [s] (n,), q [rad] (n, 3)) of the paper's line or circle at n instants."""
+    arm = ArmParams.paper() if arm is None else arm
+    if kind == "line":
+        traj: trajectories.Trajectory = trajectories.Line.paper()
+    elif kind == "circle":
+        traj = trajectories.Circle.paper()
+    else:
+        raise ParameterError(f"kind must be 'line' or 'circle', got {kind!r}")
+    times = np.linspace(0.0, traj.duration, int(n))
+    qs = np.array([kinematics.inverse(arm, traj.sample(t)[0], elbow=elbow) for t in times])
+    return times, qs
+
+
+def along_trajectory(
+    kind: TrajectoryKind,
+    fn: Callable[[np.ndarray], float],
+    *,
+    n: int = 50,
+    arm: ArmParams | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Evaluate fn(q) at n points of the trajectory's joint path.
+
+    Use it with the PD observer's radius (configuration-dependent through M(q)),
+    e.g. ``along_trajectory("line", lambda q: pd_observer_radius(model, gains, q))``;
+    the predictor's radius is configuration-independent by construction, so
+    ``lambda q: predictor_radius(g)`` gives the same value at every point (for a
+    table).
+
+    Args:
+        kind: "line" or "circle" (the paper's, :meth:`Line.paper`, :meth:`Circle.paper`).
+        fn: the quantity at a configuration q (3,) [rad].
+        n: number of points, evenly spaced in time over the trajectory.
+        arm: the arm for the inverse kinematics (default the paper's).
+
+    Returns:
+        (t [s] (n,), q [rad] (n, 3), fn(q) (n,)).
+    """
+    times, qs = trajectory_joints(kind, n=n, arm=arm)
+    return times, qs, np.array([fn(q) for q in qs])
+
+
+# --- the closed loop ------------------------------------------------------------------------
+
+
+def line_start(arm: ArmParams | None = None) -> np.ndarray:
+    """Joints (3,) [rad] at the start of the paper's line, elbow up."""
+    arm = ArmParams.paper() if arm is None else arm
+    return kinematics.inverse(arm, trajectories.Line.paper().sample(0.0)[0], elbow="up")
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """The controller's and the plant's parameters of the linear closed loop.
+
+    Attributes:
+        mrc: MRC gains K_P [1/s²], K_D [1/s].
+        observer: predictor correction gains (None: ``bandwidth_gains(period, 8.0)``).
+        period: control and sample period T [s].
+        lag: the lag τ_c the controller's drive model carries [s] (0: none).
+        drive_gain: the gain k the controller's drive model carries [1].
+        measurement_delay: latency n the predictor compensates [samples].
+        invert_lag: command through the lag inversion (else c = τ/k).
+        plant_lag: the plant's true lag τ_p [s] (None: ``lag``).
+        plant_gain: the plant's true gain [1] (None: ``drive_gain``).
+        sensor_delay: the sensor's true latency n_s [samples] (None: n).
+    """
+
+    mrc: MRCGains = dataclasses.field(default_factory=MRCGains)
+    observer: SampledGains | None = None
+    period: float = PERIOD
+    lag: float = LAG
+    drive_gain: float = DRIVE_GAIN
+    measurement_delay: int = DELAY
+    invert_lag: bool = True
+    plant_lag: float | None = None
+    plant_gain: float | None = None
+    sensor_delay: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("measurement_delay", "sensor_delay"):
+            value = getattr(self, name)
+            if value is not None and (int(value) != value or value < 0):
+                raise ParameterError(f"{name} must be an integer >= 0, got {value!r}")
+        for name in ("lag", "plant_lag"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value >= 0.0):
+                raise ParameterError(f"{name} must be >= 0 s, got {value!r}")
+
+
+@dataclass(frozen=True)
+class LinearLoop:
+    """The linear discrete closed loop (or the loop broken at one plant input).
+
+    Attributes:
+        A: one-period transition (N, N) of the closed loop.
+        layout: name → slice of the state (plant, sensor, base, disturbance, pending).
+        eigenvalues: eigenvalues of A (N,).
+        radius: max |λ|.
+    """
+
+    A: np.ndarray
+    layout: dict[str, slice]
+    eigenvalues: np.ndarray
+    radius: float
+
+
+class _Loop:
+    """The one-period map of the closed loop, linear in its state (see the module doc)."""
+
+    def __init__(self, plant: Linearisation, model: Linearisation, settings: LoopSettings) -> None:
+        s = settings
+        self.s = s
+        T = float(s.period)
+        self.n = int(s.measurement_delay)
+        self.ns = self.n if s.sensor_delay is None else int(s.sensor_delay)
+        gains = s.observer if s.observer is not None else bandwidth_gains(T, BANDWIDTH)
+        self.lq, self.lv, self.la = (np.array(g) for g in (gains.l_q, gains.l_v, gains.l_a))
+        self.use_d = bool(np.any(self.la))
+        plant_lag = s.lag if s.plant_lag is None else float(s.plant_lag)
+        plant_gain = s.drive_gain if s.plant_gain is None else float(s.plant_gain)
+        self.ap, self.bp, _ = lagged_model(plant, plant_lag, plant_gain, T)
+        self.ac, self.bc, self.bd = lagged_model(model, s.lag, s.drive_gain, T)
+        self.mc, self.kc, self.dc = model.mass, model.stiffness, model.damping
+        self.kp, self.kd = np.array(s.mrc.K_P), np.array(s.mrc.K_D)
+        self.alpha = math.exp(-T / s.lag) if s.lag > 0.0 else 0.0
+        self.k = float(s.drive_gain)
+        sizes = {
+            "plant": 9,
+            "sensor": 3 * self.ns,
+            "base": 9,
+            "disturbance": 3,
+            "pending": 3 * self.n,
+        }
+        self.layout: dict[str, slice] = {}
+        start = 0
+        for name, size in sizes.items():
+            self.layout[name] = slice(start, start + size)
+            start += size
+        self.size = start
+
+    def step(
+        self, x: np.ndarray, injected: float = 0.0, joint: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(state at t_{k+1}, command c_k (3,)) from the state x at t_k.
+
+        With ``joint`` the plant's input j is ``injected`` instead of c_k[j] (the loop
+        broken at that plant input); the controller still records its own c_k.
+        """
+        lay = self.layout
+        xp = x[lay["plant"]]
+        line = x[lay["sensor"]].reshape(self.ns, 3)
+        base = x[lay["base"]].copy()
+        d = x[lay["disturbance"]]
+        pending = x[lay["pending"]].reshape(self.n, 3)
+        y = line[-1] if self.ns > 0 else xp[:3]
+        nu = y - base[:3]
+        base[:3] += self.lq * nu
+        base[3:6] += self.lv * nu
+        d = d + self.mc @ (self.la * nu) if self.use_d else np.zeros(3)
+        state = base
+        for command in pending:
+            state = self.ac @ state + self.bc @ command + self.bd @ d
+        q_hat, qd_hat, tau_hat = state[:3], state[3:6], state[6:]
+        tau = self.mc @ (-self.kp * q_hat - self.kd * qd_hat) + self.kc @ q_hat
+        tau = tau + self.dc @ qd_hat - d
+        if self.s.invert_lag:
+            c = (tau - self.alpha * tau_hat) / (self.k * (1.0 - self.alpha))
+        else:
+            c = tau / self.k
+        u = c.copy()
+        if joint is not None:
+            u[joint] = injected
+        out = np.zeros(self.size)
+        out[lay["plant"]] = self.ap @ xp + self.bp @ u
+        if self.ns > 0:
+            out[lay["sensor"]] = np.concatenate([xp[:3], line[:-1].ravel()])
+        first = pending[0] if self.n > 0 else c
+        out[lay["base"]] = self.ac @ base + self.bc @ first + self.bd @ d
+        out[lay["disturbance"]] = d
+        if self.n > 0:
+            out[lay["pending"]] = np.concatenate([pending[1:].ravel(), c])
+        return out, c
+
+    def matrices(
+        self, joint: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(A, B, C, D) of the map; with ``joint``, B, C, D of input/output c_j."""
+        eye = np.eye(self.size)
+        cols = [self.step(eye[i], 0.0, joint) for i in range(self.size)]
+        A = np.column_stack([c[0] for c in cols])
+        if joint is None:
+            return A, np.zeros((self.size, 0)), np.zeros((0, self.size)), np.zeros((0, 0))
+        C = np.array([[c[1][joint] for c in cols]])
+        x1, c1 = self.step(np.zeros(self.size), 1.0, joint)
+        return A, x1[:, None], C, np.array([[c1[joint]]])
+
+
+def linearise(
+    q0: np.ndarray | None = None,
+    *,
+    arm: ArmParams | None = None,
+    payload: float = 0.0,
+    water: Water | None = None,
+    gravity: float = GRAVITY,
+) -> Linearisation:
+    """The arm's :class:`Linearisation` at q0 (default :func:`line_start`).
+
+    Args:
+        q0: configuration (3,) [rad].
+        arm: the arm (default the paper's, its own payload replaced by ``payload``).
+        payload: payload mass at the tool tip [kg], ≥ 0 (0: none).
+        water: the fluid (default still sea water).
+        gravity: gravitational acceleration [m/s²].
+    """
+    arm = ArmParams.paper() if arm is None else arm
+    if payload > 0.0:
+        arm = dataclasses.replace(arm, payload=Payload(float(payload)))
+    elif payload == 0.0:
+        arm = dataclasses.replace(arm, payload=None)
+    else:
+        raise ParameterError(f"payload must be >= 0 kg, got {payload!r}")
+    q0 = line_start(arm) if q0 is None else np.asarray(q0, dtype=float)
+    return Linearisation.of(
+        AnalyticModel(arm, Water() if water is None else water, gravity=gravity), q0
+    )
+
+
+def loop_matrix(plant: Linearisation, model: Linearisation, settings: LoopSettings) -> LinearLoop:
+    """The closed loop's :class:`LinearLoop` for given plant and controller linearisations."""
+    loop = _Loop(plant, model, settings)
+    A = loop.matrices()[0]
+    eig = np.linalg.eigvals(A)
+    return LinearLoop(A, dict(loop.layout), eig, float(np.max(np.abs(eig))))
+
+
+def closed_loop_matrix(
+    q0: np.ndarray | None = None,
+    settings: LoopSettings | None = None,
+    *,
+    payload: float = 0.0,
+    arm: ArmParams | None = None,
+    gravity: float = GRAVITY,
+) -> LinearLoop:
+    """The linear discrete closed loop at q0, plant with ``payload``, controller nominal.
+
+    Args:
+        q0: configuration (3,) [rad] (default :func:`line_start`).
+        settings: controller and plant parameters (default :class:`LoopSettings`:
+            the working design, T = 0.1 s, τ = 0.2 s, k = 0.95, n = 1, inversion on).
+        payload: the plant's unknown payload mass [kg] (the controller's model has
+            none; its adaptation is frozen in this linear analysis).
+        arm: the nominal arm (default the paper's).
+        gravity: gravitational acceleration [m/s²] of plant and model.
+
+    Returns:
+        The closed loop (matrix, state layout, eigenvalues, spectral radius).
+    """
+    arm = ArmParams.paper() if arm is None else arm
+    q0 = line_start(arm) if q0 is None else np.asarray(q0, dtype=float)
+    model = linearise(q0, arm=arm, gravity=gravity)
+    plant = model if payload == 0.0 else linearise(q0, arm=arm, payload=payload, gravity=gravity)
+    return loop_matrix(plant, model, LoopSettings() if settings is None else settings)
+
+
+# --- margins ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Classical margins of the loop broken at one joint's plant input.
+
+    The loop transfer L_j(z) (:func:`open_loop`) is open-loop unstable for joints 2
+    and 3 (the restoring stiffness at the line start is destabilising) and has a
+    pole at z = 1 for joint 1, so the margins are read from the crossings of
+    L_j(e^{jωT}) over 0 < ω ≤ π/T rather than from the usual single crossover:
+    the closed loop with L_j scaled by g stays stable for ``gain_margin_low`` < g
+    < ``gain_margin`` and with L_j rotated by a phase φ for |φ| < ``phase_margin_deg``
+    (each bound is where a closed-loop pole reaches the unit circle; the tests check
+    that with the closed-loop matrix).
+
+    Attributes:
+        joint: the joint (0, 1, 2).
+        gain_margin: the factor [1] > 1 on the loop gain that reaches instability
+            (inf: none).
+        gain_margin_low: the factor [1] < 1 that reaches instability (0: none).
+        phase_margin_deg: the smallest phase rotation [deg] reaching instability
+            (inf: no gain crossover).
+        phase_crossover: frequency [rad/s] of ``gain_margin`` (nan: none).
+        gain_crossover: frequency [rad/s] of ``phase_margin_deg`` (nan: none).
+        delay_margin: the smallest extra pure delay [s] that reaches instability
+            (phase lag over ω, minimised over the gain crossovers; inf: none).
+    """
+
+    joint: int
+    gain_margin: float
+    gain_margin_low: float
+    phase_margin_deg: float
+    phase_crossover: float
+    gain_crossover: float
+    delay_margin: float
+
+
+def open_loop(
+    joint: int,
+    q0: np.ndarray | None = None,
+    settings: LoopSettings | None = None,
+    *,
+    payload: float = 0.0,
+) -> control.StateSpace:
+    """The loop transfer L_j(z) broken at joint j's plant input, other joints closed.
+
+    The input is the command δc_j [N·m] injected into the plant, the output the
+    controller's command c_j [N·m] (the controller's observer still records its own
+    command); the loop closes with u = c, i.e. negative feedback around
+    L_j = −(c_j/u_j), the convention of :mod:`control`: the closed loop with L_j
+    scaled by g has the matrix A − g B C.
+
+    Args:
+        joint: 0, 1 or 2.
+        q0: configuration (3,) [rad] (default :func:`line_start`).
+        settings: the loop (default: the working design).
+        payload: the plant's payload [kg].
+
+    Returns:
+        A discrete-time SISO state-space system, sample time T.
+    """
+    settings = LoopSettings() if settings is None else settings
+    arm = ArmParams.paper()
+    q0 = line_start(arm) if q0 is None else np.asarray(q0, dtype=float)
+    model = linearise(q0, arm=arm)
+    plant = model if payload == 0.0 else linearise(q0, arm=arm, payload=payload)
+    A, B, C, D = _Loop(plant, model, settings).matrices(joint)
+    return control.ss(A, B, -C, -D, settings.period)
+
+
+def _crossings(f: Callable[[float], float], w: np.ndarray, values: np.ndarray) -> list[float]:
+    from scipy.optimize import brentq
+
+    out = []
+    for i in np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0):
+        out.append(float(brentq(f, w[i], w[i + 1], xtol=1e-12)))
+    return out
+
+
+def margins_of(sys: control.StateSpace, joint: int = 0, *, points: int = 4000) -> Margins:
+    """Gain, phase and delay margins of a discrete SISO loop transfer (see :class:`Margins`).
+
+    Args:
+        sys: L(z), discrete, negative-feedback convention.
+        joint: label stored in the result.
+        points: frequency grid over (0, π/T] before the crossings are refined.
+    """
+    T = float(sys.dt)
+
+    def L(w: float) -> complex:
+        return complex(np.squeeze(sys(np.exp(1j * w * T))))
+
+    nyquist = math.pi / T
+    w = np.geomspace(1e-4, nyquist, points)
+    resp = np.asarray(np.squeeze(sys(np.exp(1j * w * T))), dtype=complex)
+    gain_x = _crossings(lambda x: abs(L(x)) - 1.0, w, np.abs(resp) - 1.0)
+    phase_x = _crossings(lambda x: L(x).imag, w, resp.imag)
+    candidates = [(x, L(x).real) for x in phase_x]
+    candidates.append((nyquist, L(nyquist).real))
+    upper, low, w_pc = math.inf, 0.0, math.nan
+    for x, re in candidates:
+        if re < 0.0:
+            g = -1.0 / re
+            if g > 1.0 and g < upper:
+                upper, w_pc = g, x
+            elif g < 1.0:
+                low = max(low, g)
+    pm, w_gc, delay = math.inf, math.nan, math.inf
+    for x in gain_x:
+        theta = float(np.angle(L(x)))
+        rot = abs((math.pi - theta + math.pi) % (2 * math.pi) - math.pi)
+        if rot < pm:
+            pm, w_gc = rot, x
+        delay = min(delay, ((theta - math.pi) % (2 * math.pi)) / x)
+    return Margins(joint, upper, low, math.degrees(pm), w_pc, w_gc, float(delay))
+
+
+def loop_margins(
+    q0: np.ndarray | None = None,
+    settings: LoopSettings | None = None,
+    *,
+    payload: float = 0.0,
+) -> list[Margins]:
+    """Gain and phase margins per joint, the loop broken at each plant input in turn.
+
+    Args:
+        q0: configuration (3,) [rad] (default :func:`line_start`).
+        settings: the loop (default: the working design).
+        payload: the plant's payload [kg].
+
+    Returns:
+        One :class:`Margins` per joint.
+    """
+    return [margins_of(open_loop(j, q0, settings, payload=payload), j) for j in range(3)]
+
+
+# --- robustness bounds ----------------------------------------------------------------------
+
+
+def _boundary(
+    radius: Callable[[float], float],
+    stable: float,
+    upper: float,
+    *,
+    grid: int = 41,
+    tol: float = 1e-4,
+) -> float:
+    """The smallest x in (stable, upper] with radius(x) ≥ 1, bisected to ``tol``.
+
+    A grid scan first finds the first unstable grid point (so a non-monotone
+    radius does not hide an earlier crossing between grid points coarser than the
+    grid); returns ``upper`` if none is unstable.
+    """
+    if radius(stable) >= 1.0:
+        raise ValueError(f"the loop is not stable at the nominal value {stable}")
+    xs = np.linspace(stable, upper, grid)
+    lo = stable
+    for x in xs[1:]:
+        if radius(float(x)) >= 1.0:
+            hi = float(x)
+            break
+        lo = float(x)
+    else:
+        return float(upper)
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if radius(mid) < 1.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def largest_lag(
+    q0: np.ndarray | None = None,
+    settings: LoopSettings | None = None,
+    *,
+    upper: float = 2.0,
+) -> float:
+    """The largest true plant lag τ_p [s] with ρ < 1, the controller still modelling τ_c.
+
+    Bisection on τ_p in [τ_c, upper] after a grid scan (the first crossing above the
+    nominal lag); returns ``upper`` if the loop is stable up to it.
+    """
+    settings = LoopSettings() if settings is None else settings
+    model = linearise(q0)
+
+    def rho(lag: float) -> float:
+        return loop_matrix(model, model, dataclasses.replace(settings, plant_lag=lag)).radius
+
+    return _boundary(rho, settings.lag, upper)
+
+
+def smallest_lag(q0: np.ndarray | None = None, settings: LoopSettings | None = None) -> float:
+    """The smallest true plant lag τ_p [s] ≥ 0 down to which ρ < 1 (0 if stable at 0)."""
+    settings = LoopSettings() if settings is None else settings
+    model = linearise(q0)
+
+    def rho(x: float) -> float:
+        lag = settings.lag - x
+        return loop_matrix(model, model, dataclasses.replace(settings, plant_lag=lag)).radius
+
+    return settings.lag - _boundary(rho, 0.0, settings.lag)
+
+
+def largest_payload(
+    q0: np.ndarray | None = None,
+    settings: LoopSettings | None = None,
+    *,
+    upper: float = 200.0,
+) -> float:
+    """The largest unknown payload mass [kg] in the plant with ρ < 1, controller nominal.
+
+    The payload (a sphere at the tool tip, :class:`hydroarm.params.Payload`) adds
+    inertia and restoring stiffness to the plant only; the controller's model is the
+    nominal arm and its payload adaptation is frozen (the linear analysis has d̂
+    absorb the extra holding torque at equilibrium). Bisection in [0, upper].
+    """
+    settings = LoopSettings() if settings is None else settings
+    q0 = line_start() if q0 is None else np.asarray(q0, dtype=float)
+    model = linearise(q0)
+
+    def rho(mass: float) -> float:
+        plant = linearise(q0, payload=mass) if mass > 0.0 else model
+        return loop_matrix(plant, model, settings).radius
+
+    return _boundary(rho, 0.0, upper, tol=1e-3)
+
+
+def largest_latency(
+    q0: np.ndarray | None = None,
+    settings: LoopSettings | None = None,
+    *,
+    upper: int = 20,
+) -> int:
+    """The largest true sensor latency [samples] with ρ < 1, the controller assuming n.
+
+    The controller keeps compensating its nominal ``settings.measurement_delay``;
+    only the sensor's latency grows. Returns ``upper`` if all up to it are stable.
+    """
+    settings = LoopSettings() if settings is None else settings
+    model = linearise(q0)
+    best = -1
+    for ns in range(0, upper + 1):
+        rho = loop_matrix(model, model, dataclasses.replace(settings, sensor_delay=ns)).radius
+        if rho < 1.0:
+            best = ns
+        elif ns >= settings.measurement_delay:
+            break
+    return best
+
+
+# --- the report ------------------------------------------------------------------------------
+
+
+def summary(*, n: int = 50) -> dict[str, Any]:
+    """Every number of the stability report, raw (see :func:`report_rows`).
+
+    Args:
+        n: points along each trajectory for the PD observer's radius.
+
+    Returns:
+        A dict of floats, arrays and :class:`Margins` lists, keys as in the code.
+    """
+    arm = ArmParams.paper()
+    model = AnalyticModel(arm, Water())
+    old = ObserverGains.paper()
+    out: dict[str, Any] = {}
+    for kind in ("line", "circle"):
+        for comp in (True, False):
+            _, _, rho = along_trajectory(
+                kind,
+                lambda q, c=comp: pd_observer_radius(model, old, q, compensate_delay=c),
+                n=n,
+            )
+            out[f"pd_{kind}_{'comp' if comp else 'uncomp'}"] = (float(rho.min()), float(rho.max()))
+    q0 = line_start(arm)
+    out["predictor_bandwidth"] = predictor_radius(bandwidth_gains(PERIOD, BANDWIDTH))
+    out["predictor_table2"] = predictor_radius(table2_gains(PERIOD, old, model.mass_matrix(q0)))
+    working = LoopSettings()
+    out["closed_invert"] = closed_loop_matrix(q0, working).radius
+    out["closed_no_invert"] = closed_loop_matrix(
+        q0, dataclasses.replace(working, invert_lag=False)
+    ).radius
+    misread = MRCGains(K_D=(1.0, 1.5, 2.0))
+    out["closed_misread_invert"] = closed_loop_matrix(
+        q0, dataclasses.replace(working, mrc=misread)
+    ).radius
+    out["closed_misread_no_invert"] = closed_loop_matrix(
+        q0, dataclasses.replace(working, mrc=misread, invert_lag=False)
+    ).radius
+    out["margins_invert"] = loop_margins(q0, working)
+    out["margins_no_invert"] = loop_margins(q0, dataclasses.replace(working, invert_lag=False))
+    out["largest_lag"] = largest_lag(q0, working)
+    out["smallest_lag"] = smallest_lag(q0, working)
+    out["largest_lag_no_invert"] = largest_lag(q0, dataclasses.replace(working, invert_lag=False))
+    out["largest_payload"] = largest_payload(q0, working)
+    out["largest_latency"] = largest_latency(q0, working)
+    return out
+
+
+def report_rows(data: dict[str, Any] | None = None) -> list[tuple[str, str]]:
+    """(quantity, value) rows of the stability report, formatted for a table.
+
+    Args:
+        data: the output of :func:`summary` (computed if None).
+    """
+    d = summary() if data is None else data
+    rows: list[tuple[str, str]] = []
+    for kind in ("line", "circle"):
+        for tag, label in (("comp", "latency compensated"), ("uncomp", "latency not compensated")):
+            lo, hi = d[f"pd_{kind}_{tag}"]
+            rows.append((f"old PD observer ρ along the {kind} ({label})", f"{lo:.3f} … {hi:.3f}"))
+    rows.append(("predictor ρ, bandwidth_gains(0.1, 8)", f"{d['predictor_bandwidth']:.4f}"))
+    rows.append(("predictor ρ, table2_gains", f"{d['predictor_table2']:.4f}"))
+    rows.append(("closed-loop ρ at line start, lag inversion", f"{d['closed_invert']:.4f}"))
+    rows.append(("closed-loop ρ at line start, no inversion", f"{d['closed_no_invert']:.4f}"))
+    rows.append(
+        ("closed-loop ρ, K_D = (1, 1.5, 2), inversion", f"{d['closed_misread_invert']:.4f}")
+    )
+    rows.append(
+        ("closed-loop ρ, K_D = (1, 1.5, 2), no inversion", f"{d['closed_misread_no_invert']:.4f}")
+    )
+    for key, label in (("margins_invert", "inversion"), ("margins_no_invert", "no inversion")):
+        for m in d[key]:
+            rows.append(
+                (
+                    f"joint {m.joint + 1} margins ({label})",
+                    f"gain {m.gain_margin_low:.2f} … {m.gain_margin:.2f} "
+                    f"(upper at {m.phase_crossover:.2f} rad/s), "
+                    f"PM {m.phase_margin_deg:.1f}° at {m.gain_crossover:.2f} rad/s, "
+                    f"delay margin {m.delay_margin:.3f} s",
+                )
+            )
+    rows.append(
+        (
+            "stable plant lag τ_p (controller models 0.2 s), inversion",
+            f"{d['smallest_lag']:.3f} … {d['largest_lag']:.3f} s",
+        )
+    )
+    rows.append(("largest plant lag, no inversion", f"{d['largest_lag_no_invert']:.3f} s"))
+    rows.append(("largest unknown payload (adaptation frozen)", f"{d['largest_payload']:.2f} kg"))
+    rows.append(
+        ("largest sensor latency (controller assumes 1)", f"{d['largest_latency']} samples")
+    )
+    return rows
