@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -57,14 +58,61 @@ def test_claims_hold_for_good_outcomes_and_fail_for_bad_ones() -> None:
 
 def test_lag_stability_table_matches_routh_by_hand() -> None:
     exp = taskfile.load(TASKS / "line_ideal.toml")
-    rows = reproduction._lag_roots(exp)
     tau = exp.env.actuator.delay
-    for row, kp, kd in zip(rows, exp.mrc.K_P, exp.mrc.K_D, strict=True):
-        # Routh for tau s^3 + s^2 + kd s + kp: stable iff kd > tau kp
-        assert ("unstable" in row) == (not kd > tau * kp)
-    # Table 2's joint 2 (K_P 10, K_D 1.5) behind a 0.2 s lag is unstable
-    assert "unstable" in rows[1]
-    assert max(np.roots([tau, 1.0, 1.5, 10.0]).real) > 0
+    for gains, unstable in ((exp.mrc, False), (reproduction.MISREAD_MRC, True)):
+        rows = reproduction._lag_roots(reproduction._with(exp, mrc=gains))
+        for row, kp, kd in zip(rows, gains.K_P, gains.K_D, strict=True):
+            # Routh for tau s^3 + s^2 + kd s + kp: stable iff kd > tau kp
+            assert ("unstable" in row) == (not kd > tau * kp)
+        # the misread joint 2 (K_P 10, K_D 1.5) behind a 0.2 s lag is unstable; the
+        # typeset K_D = 5 is not
+        assert ("unstable" in rows[1]) == unstable
+    assert max(np.roots([tau, 1.0, 1.5, 10.0]).real) > 0 > max(np.roots([tau, 1.0, 5.0, 10.0]).real)
+
+
+def test_targets_are_met_or_missed_by_the_stated_amount() -> None:
+    good = _outcome(task_rms_after=0.005, task_final=0.001, saturated_before=0.0)
+    res = {
+        f"{t}_{c}": {
+            "mrc": dataclasses.replace(good, payload_final=10.5) if c == "disturbed" else good,
+            "pid": _outcome(task_rms_after=0.5),
+        }
+        for t in ("line", "circle")
+        for c in ("ideal", "disturbed")
+    }
+    rows = reproduction._targets(res, 10.0)
+    assert len(rows) == 14 and all(v.startswith("met") for _, _, v in rows)
+    res["line_ideal"]["mrc"] = dataclasses.replace(good, task_final=0.005)
+    res["line_disturbed"]["mrc"] = dataclasses.replace(good, payload_final=5.0)
+    verdicts = {t: v for t, _, v in reproduction._targets(res, 10.0)}
+    assert verdicts["line ideal: final ≤ 0.002 m"] == "missed by 0.003"
+    assert verdicts["line disturbed: payload estimate within 15 % of 10 kg"] == "missed"
+
+
+def test_step_rows_are_cumulative_and_end_at_the_working_design() -> None:
+    steps = reproduction._steps()
+    opts = [o for _, _, o in steps]
+    working = taskfile.load(TASKS / "line_ideal.toml").options
+    literal = taskfile.load(TASKS / "paper" / "line_ideal.toml").options
+    as_options = [dataclasses.replace(literal, **o) for o in opts]
+    assert as_options[0] == literal
+    design = [i for i, (_, label, _) in enumerate(steps) if "working design" in label]
+    assert len(design) == 1 and as_options[design[0]] == working
+    # each step before the design switches exactly one option on
+    for a, b in zip(opts[: design[0]], opts[1 : design[0] + 1], strict=True):
+        assert len({k for k in b if b[k] != a.get(k)}) == 1
+
+
+def test_held_out_rows_change_one_condition_over_the_seeds() -> None:
+    base = taskfile.load(TASKS / "line_disturbed.toml")
+    rows = reproduction._held_out(base)
+    n_seeds = len(reproduction.HELD_OUT_SEEDS)
+    assert len(rows) == len(reproduction.HELD_OUT_PAYLOADS) + len(
+        reproduction.HELD_OUT_CURRENTS
+    ) * len(reproduction.HELD_OUT_DIRECTIONS)
+    for _, exps in rows:
+        assert [e.env.seed for e in exps] == list(reproduction.HELD_OUT_SEEDS)
+        assert len(exps) == n_seeds and 0 not in reproduction.HELD_OUT_SEEDS
 
 
 def test_with_gains_applies_a_tune_output(tmp_path: Path) -> None:
@@ -76,14 +124,15 @@ def test_with_gains_applies_a_tune_output(tmp_path: Path) -> None:
     exp = reproduction.with_gains(taskfile.load(TASKS / "line_ideal.toml"), path)
     assert exp.mrc.K_P == (1.0, 2.0, 3.0) and exp.mrc.K_D == (4.0, 5.0, 6.0)
     assert exp.pid.K_P == (7.0, 8.0, 9.0)
-    assert exp.pid.K_I == (3.0, 5.0, 8.0)  # not in the file: Table 2
+    assert exp.pid.K_I == (1.0, 1.5, 2.0)  # not in the file: Table 2
 
 
 def test_tuned_task_file_uses_the_tuning_output() -> None:
     root = Path(__file__).parents[1]
     tuned = taskfile.load(root / "tasks" / "tuned" / "line_disturbed.toml")
-    paper = taskfile.load(TASKS / "line_disturbed.toml")
+    paper = taskfile.load(TASKS / "paper" / "line_disturbed.toml")
     expected = reproduction.with_gains(paper, root / "docs" / "tuning" / "best_gains.toml")
     assert tuned.mrc == expected.mrc and tuned.pid == expected.pid
     assert tuned.env == paper.env and tuned.observer == paper.observer
+    assert tuned.options == paper.options
     assert tuned.mrc != paper.mrc

@@ -78,3 +78,34 @@ def test_deterministic_on_every_executor_and_writes_a_task_fragment(tmp_path):
     exp = taskfile.parse(base)
     np.testing.assert_allclose(exp.mrc.K_P, r.best_gains["K_P"], rtol=1e-5)
     assert (tmp_path / "a" / "convergence_mrc.png").stat().st_size > 1000
+
+
+def test_matched_spec_parses_and_a_bad_match_is_named(tmp_path):
+    spec = tuning.load_spec(ROOT / "tasks" / "tune_matched_pid.toml")
+    assert spec.controllers == ("pid",) and spec.match == "mrc"
+    with pytest.raises(tuning.TuningError, match="match"):
+        tuning.load_spec(_spec(tmp_path, tune='match = "mrc"\n'))  # mrc is being tuned
+    with pytest.raises(tuning.TuningError, match="match"):
+        tuning.load_spec(_spec(tmp_path, tune='match = "lqr"\n'))
+
+
+def test_matching_objective_is_the_squared_log_ratio(tmp_path, monkeypatch):
+    """With targets, J = Σ w (log10(metric/target))²: zero when level, symmetric in ratio."""
+    import hydroarm.sweeps
+
+    spec = tuning.load_spec(_spec(tmp_path))
+    value = {"v": 0.2}
+    monkeypatch.setattr(
+        hydroarm.sweeps,
+        "run_task",
+        lambda task: {"status": "ok", "reason": "", "metrics": {"task_ise": value["v"]}},
+    )
+    names = [f[0] for f in spec.ranges["mrc"]]
+    obj = tuning.Objective("mrc", names, spec.scenarios, "task_ise", 100.0, targets=[0.2])
+    x = [0.0] * len(names)
+    assert obj(x) == 0.0
+    value["v"] = 2.0
+    assert obj(x) == pytest.approx(1.0)
+    value["v"] = 0.02
+    assert obj(x) == pytest.approx(1.0)
+    assert tuning.Objective("mrc", names, spec.scenarios, "task_ise", 100.0)(x) == 0.02

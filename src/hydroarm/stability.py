@@ -890,6 +890,9 @@ def summary(*, n: int = 50) -> dict[str, Any]:
     out["smallest_lag"] = smallest_lag(q0, working)
     out["largest_lag_no_invert"] = largest_lag(q0, dataclasses.replace(working, invert_lag=False))
     out["largest_payload"] = largest_payload(q0, working)
+    loaded = linearise(q0, payload=10.0)
+    out["closed_payload_unknown"] = loop_matrix(loaded, linearise(q0), working).radius
+    out["closed_payload_identified"] = loop_matrix(loaded, loaded, working).radius
     out["largest_latency"] = largest_latency(q0, working)
     return out
 
@@ -935,6 +938,15 @@ def report_rows(data: dict[str, Any] | None = None) -> list[tuple[str, str]]:
     )
     rows.append(("largest plant lag, no inversion", f"{d['largest_lag_no_invert']:.3f} s"))
     rows.append(("largest unknown payload (adaptation frozen)", f"{d['largest_payload']:.2f} kg"))
+    rows.append(
+        ("closed-loop ρ, 10 kg payload unknown to the model", f"{d['closed_payload_unknown']:.4f}")
+    )
+    rows.append(
+        (
+            "closed-loop ρ, 10 kg payload identified (model = plant)",
+            f"{d['closed_payload_identified']:.4f}",
+        )
+    )
     rows.append(
         ("largest sensor latency (controller assumes 1)", f"{d['largest_latency']} samples")
     )

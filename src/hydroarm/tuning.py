@@ -18,7 +18,10 @@ Ray exactly like a sweep (``updating="deferred"``; no gradient polish).
 
 Objective: J = Σ_s w_s · metric_s (default ``task_ise`` [m² s]) over weighted
 scenarios (task files), each run with the candidate gains; an episode that
-diverges or fails costs ``penalty``.
+diverges or fails costs ``penalty``. With ``match = "<controller>"`` the tuned
+controller is instead brought level with that one (§4.2: "almost equal in the
+ideal condition"): J = Σ_s w_s · (log10(metric_s / target_s))², target_s the
+other controller's metric with its task-file gains on scenario s.
 
 Spec (``tasks/tune_*.toml``)::
 
@@ -32,6 +35,7 @@ Spec (``tasks/tune_*.toml``)::
     maxiter = 6            # DE generations
     mutation = [0.5, 1.0]
     recombination = 0.7
+    match = "mrc"          # optional: match this controller's metric instead
 
     [[scenario]]
     task = "line_ideal.toml"   # relative to the spec
@@ -78,6 +82,7 @@ _TUNE_KEYS = (
     "maxiter",
     "mutation",
     "recombination",
+    "match",
 )
 
 
@@ -135,6 +140,7 @@ class TuneSpec:
     maxiter: int = 6
     mutation: tuple[float, float] = (0.5, 1.0)
     recombination: float = 0.7
+    match: str | None = None
 
 
 def _num(where: str, v: Any, lo: float = -math.inf) -> float:
@@ -239,6 +245,14 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
         kw["mutation"] = (_num(f"{at}[tune] mutation", m[0]), _num(f"{at}[tune] mutation", m[1]))
     if "metric" in tune_t:
         kw["metric"] = str(tune_t["metric"])
+    if "match" in tune_t:
+        match = tune_t["match"]
+        if match not in GAIN_NAMES or match in controllers:
+            raise TuningError(
+                f"{at}[tune] match: a controller not being tuned, among "
+                f"{', '.join(c for c in GAIN_NAMES if c not in controllers)}; got {match!r}"
+            )
+        kw["match"] = match
     return TuneSpec(tuple(controllers), tuple(scenarios), ranges, **kw)
 
 
@@ -251,6 +265,8 @@ class Objective:
         scenarios: weighted scenarios.
         metric: the metric summed.
         penalty: cost of a diverged or failed episode.
+        targets: per scenario, a value of the metric to match (``[tune] match``):
+            then each scenario costs (log10(metric/target))² instead of the metric.
     """
 
     def __init__(
@@ -260,12 +276,14 @@ class Objective:
         scenarios: Sequence[Scenario],
         metric: str,
         penalty: float,
+        targets: Sequence[float] | None = None,
     ) -> None:
         self.controller = controller
         self.names = tuple(names)
         self.scenarios = tuple(scenarios)
         self.metric = metric
         self.penalty = penalty
+        self.targets = None if targets is None else tuple(float(t) for t in targets)
 
     def gains(self, x: Sequence[float]) -> dict[str, list[float]]:
         """Gain name → 3 values [controller units] for log10-gains ``x``."""
@@ -281,14 +299,33 @@ class Objective:
 
         gains = self.gains(x)
         total = 0.0
-        for s in self.scenarios:
+        for i, s in enumerate(self.scenarios):
             doc = copy.deepcopy(dict(s.doc))
             ctrl = doc.setdefault("controller", {})
             ctrl[self.controller] = {**ctrl.get(self.controller, {}), **gains}
             res = run_task(EpisodeTask(0, "", self.controller, 0, 0, {}, doc))
             value = res["metrics"].get(self.metric) if res["status"] == "ok" else None
+            if value is not None and self.targets is not None:
+                value = math.log10(max(value, 1e-300) / self.targets[i]) ** 2
             total += s.weight * (self.penalty if value is None else min(value, self.penalty))
         return total
+
+
+def match_targets(spec: TuneSpec) -> list[float]:
+    """The metric of ``spec.match`` with its task-file gains on each scenario."""
+    from hydroarm.sweeps import EpisodeTask, run_task
+
+    if spec.match is None:
+        raise ValueError("the spec has no [tune] match")
+    targets = []
+    for s in spec.scenarios:
+        res = run_task(EpisodeTask(0, "", spec.match, 0, 0, {}, copy.deepcopy(dict(s.doc))))
+        if res["status"] != "ok":
+            raise TuningError(
+                f"{spec.match} on scenario {s.name}: {res['status']} ({res['reason']})"
+            )
+        targets.append(float(res["metrics"][spec.metric]))
+    return targets
 
 
 @dataclasses.dataclass
@@ -309,6 +346,7 @@ class TuneResult:
     best_gains: dict[str, list[float]]
     evaluations: int
     episodes: int
+    targets: list[float] | None = None
 
 
 def _counting(
@@ -338,7 +376,10 @@ def tune_controller(
     names = tuple(f[0] for f in factors)
     lo = np.log10([f[1] for f in factors])
     hi = np.log10([f[2] for f in factors])
-    objective = Objective(controller, names, spec.scenarios, spec.metric, spec.penalty)
+    targets = match_targets(spec) if spec.match is not None else None
+    objective = Objective(
+        controller, names, spec.scenarios, spec.metric, spec.penalty, targets=targets
+    )
     mapper = _counting(executor, len(spec.scenarios), progress)
     evaluations = 0
 
@@ -400,6 +441,7 @@ def tune_controller(
         best_gains=objective.gains(best_x),
         evaluations=evaluations,
         episodes=evaluations * len(spec.scenarios),
+        targets=None if targets is None else list(targets),
     )
 
 
