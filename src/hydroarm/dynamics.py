@@ -17,13 +17,15 @@ frames, the base frame has z up, q [rad], q̇ [rad/s], q̈ [rad/s²], τ [N·m].
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hydroarm import hydro
-from hydroarm._checks import vector
+from hydroarm._checks import NonFiniteError, vector
 from hydroarm.hydro import cross
 from hydroarm.kinematics import frames, link_transforms
-from hydroarm.params import GRAVITY, ArmParams, Water
+from hydroarm.params import GRAVITY, ArmParams, ParameterError, Water
 
 _Z = np.array([0.0, 0.0, 1.0])
 
@@ -34,6 +36,25 @@ def _skew(v: np.ndarray) -> np.ndarray:
 
 
 _SKEW_Z = _skew(_Z)
+
+
+def _finite_result(what: str, value: np.ndarray, **inputs: np.ndarray) -> np.ndarray:
+    """``value`` if it is finite, else a :class:`NonFiniteError` naming the largest input.
+
+    Finite inputs can still overflow (the drag grows with the square of the
+    velocity): the error says so instead of handing back NaN.
+    """
+    if np.all(np.isfinite(value)):
+        return value
+    raise _overflow(what, inputs)
+
+
+def _overflow(what: str, inputs: dict[str, np.ndarray]) -> NonFiniteError:
+    name, arr = max(inputs.items(), key=lambda kv: float(np.max(np.abs(kv[1]))))
+    return NonFiniteError(
+        f"{what} overflowed to a non-finite value: the inputs are too large "
+        f"(largest |{name}| = {float(np.max(np.abs(arr))):.3g})"
+    )
 
 
 def _rigid_bodies(arm: ArmParams) -> list[tuple[float, np.ndarray, np.ndarray]]:
@@ -68,7 +89,8 @@ class AnalyticModel:
         gravity: gravitational acceleration [m/s²], along −z of the base frame.
 
     Every method takes joint-space arrays of shape (3,) and checks shape and
-    finiteness at the entry.
+    finiteness at the entry (a :class:`~hydroarm._checks.StateError`); inputs so
+    large that the result overflows give a StateError too, never NaN.
     """
 
     def __init__(
@@ -194,7 +216,9 @@ class AnalyticModel:
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torques τ (3,) [N·m] that produce q̈ at (q, q̇), every term included."""
         q, qd, qdd = vector("q", q, 3), vector("qd", qd, 3), vector("qdd", qdd, 3)
-        return self._one(q, qd, qdd, (1.0, 1.0, 1.0, 1.0))
+        with np.errstate(over="ignore", invalid="ignore"):
+            tau = self._one(q, qd, qdd, (1.0, 1.0, 1.0, 1.0))
+        return _finite_result("inverse_dynamics", tau, q=q, qd=qd, qdd=qdd)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia M(q) (3, 3) [kg·m²], rigid plus added mass."""
@@ -237,7 +261,9 @@ class AnalyticModel:
     def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations q̈ (3,) [rad/s²] = M⁻¹(τ − C q̇ − D q̇ − g)."""
         q, qd, tau = vector("q", q, 3), vector("qd", qd, 3), vector("tau", tau, 3)
-        return self._forward(q, qd, tau)
+        with np.errstate(over="ignore", invalid="ignore"):
+            qdd = self._forward(q, qd, tau)
+        return _finite_result("forward_dynamics", qdd, q=q, qd=qd, tau=tau)
 
     def mass_matrix_and_bias(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """M(q) (3, 3) [kg·m²] and C q̇ + D q̇ + g (3,) [N·m] from one batched pass."""
@@ -289,13 +315,28 @@ class AnalyticModel:
 
         Returns:
             The new (q, q̇), each (3,).
+
+        Raises:
+            ParameterError: dt is not a finite number > 0.
+            StateError: a non-finite input, or a step that overflows.
         """
+        try:
+            dt = float(dt)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"dt must be a number [s], got {dt!r}") from exc
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ParameterError(f"dt must be finite and > 0 [s], got {dt!r}")
         q, qd, tau = vector("q", q, 3), vector("qd", qd, 3), vector("tau", tau, 3)
         f = self._forward
-        k1v, k1a = qd, f(q, qd, tau)
-        k2v, k2a = qd + 0.5 * dt * k1a, f(q + 0.5 * dt * k1v, qd + 0.5 * dt * k1a, tau)
-        k3v, k3a = qd + 0.5 * dt * k2a, f(q + 0.5 * dt * k2v, qd + 0.5 * dt * k2a, tau)
-        k4v, k4a = qd + dt * k3a, f(q + dt * k3v, qd + dt * k3a, tau)
-        q_new = q + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        qd_new = qd + dt / 6.0 * (k1a + 2 * k2a + 2 * k3a + k4a)
+        with np.errstate(over="ignore", invalid="ignore"):
+            try:
+                k1v, k1a = qd, f(q, qd, tau)
+                k2v, k2a = qd + 0.5 * dt * k1a, f(q + 0.5 * dt * k1v, qd + 0.5 * dt * k1a, tau)
+                k3v, k3a = qd + 0.5 * dt * k2a, f(q + 0.5 * dt * k2v, qd + 0.5 * dt * k2a, tau)
+                k4v, k4a = qd + dt * k3a, f(q + dt * k3v, qd + dt * k3a, tau)
+            except NonFiniteError as exc:  # an intermediate state overflowed
+                raise _overflow("step_rk4", {"q": q, "qd": qd, "tau": tau}) from exc
+            q_new = q + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            qd_new = qd + dt / 6.0 * (k1a + 2 * k2a + 2 * k3a + k4a)
+        _finite_result("step_rk4", np.concatenate((q_new, qd_new)), q=q, qd=qd, tau=tau)
         return q_new, qd_new

@@ -32,7 +32,10 @@ class ParameterError(ValueError):
 
 
 def _finite(name: str, value: float) -> float:
-    value = float(value)
+    try:
+        value = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{name} must be a number, got {value!r}") from exc
     if not math.isfinite(value):
         raise ParameterError(f"{name} must be finite, got {value!r}")
     return value
@@ -46,13 +49,7 @@ def finite_field(obj: object, name: str) -> float:
     Raises:
         ParameterError: the value is not a number or not finite, naming the field.
     """
-    value = getattr(obj, name)
-    try:
-        value = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"{name} must be a number, got {value!r}") from exc
-    if not math.isfinite(value):
-        raise ParameterError(f"{name} must be finite, got {value!r}")
+    value = _finite(name, getattr(obj, name))
     object.__setattr__(obj, name, value)
     return value
 
@@ -72,7 +69,10 @@ def _nonnegative(name: str, value: float) -> float:
 
 
 def _vec3(name: str, value: Sequence[float]) -> Vec3:
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{name} must be 3 numbers, got {value!r}") from exc
     if arr.shape != (3,):
         raise ParameterError(f"{name} must have 3 components, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):

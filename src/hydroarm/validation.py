@@ -17,7 +17,13 @@ import numpy as np
 
 from hydroarm import kinematics, plant
 from hydroarm.dynamics import AnalyticModel
-from hydroarm.params import ArmParams, CylinderCoefficients, Water, current_from_angles
+from hydroarm.params import (
+    ArmParams,
+    CylinderCoefficients,
+    ParameterError,
+    Water,
+    current_from_angles,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -248,7 +254,16 @@ CheckFn = Callable[[], CheckResult]
 
 
 def checks(arm: ArmParams | None = None, *, seed: int = 0, samples: int = 20) -> list[CheckFn]:
-    """The checks of ``hydroarm check``, as callables in the order they are printed."""
+    """The checks of ``hydroarm check``, as callables in the order they are printed.
+
+    Raises:
+        ParameterError: samples < 1 (a check over no sample could not fail) or a
+            negative seed.
+    """
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise ParameterError(f"samples must be an integer >= 1, got {samples!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ParameterError(f"seed must be an integer >= 0, got {seed!r}")
     arm = ArmParams.paper() if arm is None else arm
     rng = np.random.default_rng(seed)
     water = Water()
