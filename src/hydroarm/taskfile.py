@@ -116,14 +116,21 @@ def _check_type(where: str, value: Any, default: Any) -> Any:
             or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
         ):
             raise TaskFileError(f"{where}: must be a list of {len(default)} numbers, got {value!r}")
+        bad = [i for i, v in enumerate(value) if not math.isfinite(v)]
+        if bad:
+            raise TaskFileError(
+                f"{where}: must be finite, got {value!r} (element {bad[0]} is {value[bad[0]]!r})"
+            )
         return tuple(float(v) for v in value)
     raise TaskFileError(f"{where}: unsupported value {value!r}")  # pragma: no cover
 
 
-def _table(doc: Mapping[str, Any], name: str, where: str) -> Mapping[str, Any]:
+def _table(doc: Mapping[str, Any], name: str, where: str, parent: str = "") -> Mapping[str, Any]:
+    """The sub-table ``name`` of ``doc`` (empty if absent); ``parent`` is doc's dotted name."""
     value = doc.get(name, {})
     if not isinstance(value, Mapping):
-        raise TaskFileError(f"{where}[{name}]: must be a table, got {value!r}")
+        dotted = f"{parent}.{name}" if parent else name
+        raise TaskFileError(f"{where}[{dotted}]: must be a table, got {value!r}")
     return value
 
 
@@ -150,6 +157,14 @@ def _gains(cls: type, table: Mapping[str, Any], where: str) -> Any:
     defaults = cls.paper()
     names = {f.name.lower(): f.name for f in dataclasses.fields(cls)}
     _unknown({str(k).lower(): v for k, v in table.items()}, names, where)
+    seen: dict[str, str] = {}
+    for k in table:
+        other = seen.setdefault(str(k).lower(), str(k))
+        if other != k:
+            raise TaskFileError(
+                f"{where}: {other} and {k} name the same gain (keys are case-insensitive); "
+                "give it once"
+            )
     checked = {
         k: _check_type(f"{where} {k}", v, getattr(defaults, names[str(k).lower()]))
         for k, v in table.items()
@@ -184,10 +199,10 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
                 f"{at}[{table_name}] {key}", value, getattr(base, field)
             )
     plant_table = _table(doc, "plant", at)
-    current_table = dict(_table(plant_table, "current", at))
+    current_table = dict(_table(plant_table, "current", at, "plant"))
     process = None
     if "gauss_markov" in current_table:
-        gm = dict(_table(current_table, "gauss_markov", at))
+        gm = dict(_table(current_table, "gauss_markov", at, "plant.current"))
         current_table.pop("gauss_markov")
         process = _dataclass(GaussMarkovCurrent, gm, f"{at}[plant.current.gauss_markov]")
     current = _dataclass(CurrentConfig, current_table, f"{at}[plant.current]")
@@ -203,9 +218,10 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
         {k: v for k, v in controller.items() if k in option_keys},
         f"{at}[controller]",
     )
-    mrc = _gains(MRCGains, _table(controller, "mrc", at), f"{at}[controller.mrc]")
-    pid = _gains(PIDGains, _table(controller, "pid", at), f"{at}[controller.pid]")
+    mrc = _gains(MRCGains, _table(controller, "mrc", at, "controller"), f"{at}[controller.mrc]")
+    pid = _gains(PIDGains, _table(controller, "pid", at, "controller"), f"{at}[controller.pid]")
     observer = _gains(ObserverGains, _table(doc, "observer", at), f"{at}[observer]")
+    _check_ranges(env_values, actuator, at)
     try:
         env = EnvConfig(current=current, actuator=actuator, sensor=sensor, **env_values)
     except (ParameterError, ValueError) as exc:
@@ -217,6 +233,39 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
                     message = f"[{table}] {key}{message[len(field) :]}"
         raise TaskFileError(f"{at}{message}") from exc
     return Experiment(env=env, mrc=mrc, pid=pid, observer=observer, options=options, source=source)
+
+
+#: Task seeds are 32-bit unsigned integers (numpy's legacy ``RandomState``).
+SEED_LIMIT = 2**32
+
+
+def _check_ranges(values: Mapping[str, Any], actuator: ActuatorParams, at: str) -> None:
+    """Range checks of [task] and [plant] values that EnvConfig would not catch by name.
+
+    Raises:
+        TaskFileError: a seed outside [0, 2³²), an uncertainty outside [0, 1), or a
+            duration that is not a whole number of control periods.
+    """
+    seed = values.get("seed", 0)
+    if not 0 <= seed < SEED_LIMIT:
+        raise TaskFileError(f"{at}[task] seed: must be in [0, 2**32), got {seed}")
+    uncertainty = values.get("uncertainty", 0.0)
+    if not 0.0 <= uncertainty < 1.0:
+        raise TaskFileError(
+            f"{at}[plant] uncertainty: must be in [0, 1) (a relative error; 0.1 is 10 %), "
+            f"got {uncertainty!r}"
+        )
+    duration = values.get("duration", EnvConfig.duration)
+    period = actuator.control_period
+    if duration > 0 and period > 0:
+        periods = duration / period
+        if abs(periods - round(periods)) > 1e-9 * max(1.0, periods) or round(periods) < 1:
+            lower = max(1, math.floor(periods)) * period
+            raise TaskFileError(
+                f"{at}[task] duration: {duration!r} s is {periods:.6g} control periods "
+                f"([actuator] control_period = {period!r} s); it must be a whole number, "
+                f"e.g. {lower:.6g} or {math.ceil(periods) * period:.6g}"
+            )
 
 
 def load(path: str | Path) -> Experiment:
@@ -241,9 +290,14 @@ def read_toml(
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise error(f"{path}: cannot read: {exc.strerror}") from exc
+    except UnicodeDecodeError as exc:
+        raise error(
+            f"{path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
+            f"{exc.start}); TOML files must be UTF-8"
+        ) from exc
     try:
         return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

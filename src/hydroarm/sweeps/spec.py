@@ -51,6 +51,24 @@ _SWEEP_KEYS = ("base", "controllers", "replicates", "seed", "metrics", "name")
 CONTROLLERS = ("mrc", "pid")
 
 
+#: The task-file key the sweep sets itself: every episode's seed derives from [sweep] seed.
+SEED_KEY = "task.seed"
+_SEED_OWNED = (
+    "the sweep sets task.seed itself (replicate r runs with a seed derived from "
+    "[sweep] seed); vary [sweep] seed or replicates instead"
+)
+#: Added to the message when a drawn value is invalid: what to change.
+_DRAW_HINT = {
+    "normal": (
+        "; a normal distribution is unbounded and values are not clipped: use a "
+        "uniform or loguniform range inside the valid one, or a smaller std"
+    ),
+    "uniform": "; values are not clipped: keep low and high inside the valid range",
+    "loguniform": "; values are not clipped: keep low and high inside the valid range",
+    "choice": "",
+}
+
+
 class SweepError(ParameterError):
     """A sweep spec or output folder that cannot be used; the message names the key."""
 
@@ -295,6 +313,8 @@ def parse_spec(
         raise SweepError(f"{at}[set]: must be a table of dotted task-file keys")
     base = copy.deepcopy(base_doc)
     for key, value in _flatten(overrides):
+        if key == SEED_KEY:
+            raise SweepError(f"{at}[set] {key}: {_SEED_OWNED}")
         _set_key(base, key, value)
     try:
         taskfile.parse(base, source=f"{base_path} with [set]")
@@ -304,17 +324,35 @@ def parse_spec(
     if not isinstance(axes_doc, Mapping):
         raise SweepError(f"{at}[axes]: must be a table")
     axes = tuple(_axis(n, raw, f"{at}[axes] {n}") for n, raw in axes_doc.items())
-    # every value of every axis must make a valid task file (checked one axis at a time)
     for axis in axes:
-        samples = axis.values or (axis.draw(np.random.default_rng(0)),)
-        for value in samples:
+        if SEED_KEY in axis.keys:
+            raise SweepError(f"{at}[axes] {axis.name}: {_SEED_OWNED}")
+    # every value of every axis must make a valid task file (checked one axis at a time);
+    # a distribution axis is checked on every value the sweep will draw from it
+    for i, axis in enumerate(axes):
+        params = dict(axis.params)
+        if axis.values or axis.distribution == "choice":
+            samples = [(value, "") for value in axis.values or params["values"]]
+        else:
+            samples = [
+                (axis.draw(_axis_rng(seed, r, i)), f" (the draw of replicate {r})")
+                for r in range(replicates)
+            ]
+            if "low" in params:
+                samples.insert(0, (params["low"], " (low)"))
+        checked: set[str] = set()
+        for value, which in samples:
+            if json.dumps(value) in checked:
+                continue
+            checked.add(json.dumps(value))
             trial = copy.deepcopy(base)
             for key in axis.keys:
                 _set_key(trial, key, value)
             try:
                 taskfile.parse(trial)
             except taskfile.TaskFileError as exc:
-                raise SweepError(f"{at}[axes] {axis.name} = {value!r}: {exc}") from exc
+                hint = _DRAW_HINT.get(axis.distribution, "") if which else ""
+                raise SweepError(f"{at}[axes] {axis.name} = {value!r}{which}: {exc}{hint}") from exc
     return SweepSpec(
         base=base,
         base_path=str(base_path),
