@@ -10,19 +10,22 @@ if missing; the other sections are left alone). Timings are the best of several
 interleaved repeats (the least disturbed by other load).
 
 (a) Wall time of a full closed-loop episode, ``hydroarm.episode.run_episode`` with
-    the MRC controller and its PD observer on the paper's task tasks/line_ideal.toml
-    (10 s, RK4 plant step 1 ms, control period 100 ms), environment build included.
+    the MRC controller and its observer as the task file builds them (the working
+    design: predictor observer, payload adaptation) on tasks/line_ideal.toml (10 s,
+    RK4 plant step 1 ms, control period 100 ms), environment build included.
 (b) The bare plant of that episode (the same compiled model, mode ``paper``,
     actuators configured, the native passive callback) stepped the same number of
     steps with ``mj_step(model, data, nstep)`` once per control period, replaying
     the episode's motor commands: what the plant alone costs.
-(c) Where (a) goes, from a separately instrumented run: the policy (observer RK4
-    prediction; measurement correction and control law), the plant stepping (with
-    the episode's recording through ``mujoco.rollout``), the task (driver, sensor,
-    reference, reward), the environment build, and the rest (dm_control's loop,
-    the episode's bookkeeping and record arrays).
+(c) Where (a) goes, from a separately instrumented run: the policy (the
+    observer's correction and model integration; the control law and adaptation),
+    the plant stepping (with the episode's recording through ``mujoco.rollout``),
+    the task (driver, sensor, reference, reward), the environment build, and the
+    rest (dm_control's loop, the episode's bookkeeping and record arrays).
 
-The project's target is (a)/(b) ≤ 2; the figures say whether it is met.
+The project's targets: (a)/(b) ≤ 2 originally; ≤ 3 for the working design (whose
+predictor integrates the model through the latency) — with the MuJoCo-integrated
+observer (a') if not with the analytic one. The figures say whether they are met.
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ from hydroarm import episode, experiment, native, taskfile
 from hydroarm.suite import ArmPhysics, TrackingTask, build_environment
 
 TASK = ROOT / "tasks" / "line_ideal.toml"
-TARGET = 2.0
+TARGET = 3.0
 
 
 class Clock:
@@ -95,7 +98,10 @@ def instrumented_run(exp: taskfile.Experiment, clocks: list[Clock]) -> Callable[
     def run() -> float:
         clock = Clock()
         policy = experiment.make_policy(exp, "mrc")
-        policy.observer.predict = clock.wrap("observer RK4", policy.observer.predict)
+        # the model integration: in the predictor's correction (re-prediction through
+        # the latency) and command step, in the PD observer's prediction
+        for name in ("correct", "predict"):
+            setattr(policy.observer, name, clock.wrap("observer", getattr(policy.observer, name)))
         saved = {
             (ArmPhysics, "step"): ArmPhysics.step,
             (TrackingTask, "before_step"): TrackingTask.before_step,
@@ -186,7 +192,7 @@ def main() -> int:
     # the breakdown of the least disturbed instrumented run (warm-up excluded)
     clock = min(clocks[1:], key=lambda c: c.total["episode"]).total
     t_inst = clock["episode"]
-    t_obs = clock.get("observer RK4", 0.0)
+    t_obs = clock.get("observer", 0.0)
     t_policy = clock.get("policy", 0.0)
     t_plant = clock.get("plant", 0.0)
     t_task = clock.get("task", 0.0)
@@ -205,8 +211,10 @@ def main() -> int:
     lines = [
         f"Task `tasks/line_ideal.toml`: {env.duration:g} s, plant step {env.timestep * 1e3:g} ms "
         f"(RK4, mode `{env.mode}`), control period {env.control_period * 1e3:g} ms: "
-        f"{periods} control periods, {steps} plant steps; MRC with its PD observer "
-        f"({exp.options.substeps} RK4 substeps per period); passive callback: {backend}.",
+        f"{periods} control periods, {steps} plant steps; MRC with the "
+        f"`{exp.options.observer}` observer ({exp.options.substeps} RK4 substeps per "
+        f"period), payload adaptation {'on' if exp.options.payload_adaptation else 'off'}; "
+        f"passive callback: {backend}.",
         "",
         "### (a), (b) Episode against the bare plant",
         "",
@@ -218,8 +226,9 @@ def main() -> int:
         f'| (a\') episode, observer integrated by MuJoCo (`observer_integrator = "mujoco"`) '
         f"| {t_fast:.3f} | {env.duration / t_fast:.1f} |",
         "",
-        f"Ratio (a')/(b): **{t_fast / t_bare:.1f}**: the same RK4 on the same equations "
-        "(tests hold the two observers equal to 1e-10 rad), run natively.",
+        f"Ratio (a')/(b): **{t_fast / t_bare:.1f}** (target ≤ {TARGET:g}: "
+        f"{'met' if t_fast / t_bare <= TARGET else 'not met'}): the same RK4 on the same "
+        "equations (tests hold the two observers equal to 1e-10 rad), run natively.",
         "",
         f"Ratio (a)/(b): **{ratio:.1f}** (target ≤ {TARGET:g}: "
         f"{'met' if ratio <= TARGET else 'not met'}); without the environment build "
@@ -229,8 +238,8 @@ def main() -> int:
         "",
         "| part | total [ms] | per control period [ms] | share |",
         "|---|---:|---:|---:|",
-        row("policy: observer RK4 prediction", t_obs),
-        row("policy: correction and control law (3.2)", t_policy - t_obs),
+        row("policy: observer (correction, model integration)", t_obs),
+        row("policy: control law (3.2), adaptation, drive", t_policy - t_obs),
         row("plant stepping (`mujoco.rollout`, recording)", t_plant),
         row("task: driver, sensor, reference, reward", t_task),
         row("environment build (model compile)", t_build),
@@ -249,7 +258,7 @@ def main() -> int:
         f"real-time factor of the episode (simulated s / wall s): {rtf:.2f}",
         f"real-time factor of the bare plant: {env.duration / t_bare:.2f}",
         f"policy / episode: {t_policy / t_inst:.3f}",
-        f"observer RK4 / policy: {t_obs / t_policy:.3f}",
+        f"observer / policy: {t_obs / t_policy:.3f}",
         f"plant stepping / episode: {t_plant / t_inst:.3f}",
         f"rest (task, build, bookkeeping) / episode: {(t_task + t_build + t_rest) / t_inst:.3f}",
         f"plant stepping in the episode / bare plant: {t_plant / t_bare:.2f}",
