@@ -113,3 +113,31 @@ def test_without_the_smith_prediction_the_estimate_is_off() -> None:
     )
     ep, _ = run_episode(off.env, experiment.make_policy(off, "mrc"))
     assert np.abs(ep.q_true_control - ep.q_hat).max() > 1e-2
+
+
+@pytest.mark.parametrize("payload", [0.0, 7.0])
+def test_mujoco_model_terms_equal_the_analytic_model(payload: float) -> None:
+    """The law's M and b from the MuJoCo paper-mode model (the fast path) are the
+    analytic model's, payload estimate included (set at run time in body_mass)."""
+    from hydroarm.drive import DriveModel
+    from hydroarm.observer import PredictorObserver
+    from hydroarm.params import Payload
+
+    arm = hydroarm.ArmParams.paper()
+    if payload:
+        arm = dataclasses.replace(arm, payload=Payload(payload))
+    model = AnalyticModel(arm, hydroarm.Water())
+    fast = PredictorObserver(
+        AnalyticModel(hydroarm.ArmParams.paper()),
+        bandwidth_gains(T, 8.0),
+        DriveModel(lag=0.2, gain=0.95, period=T),
+        integrator="mujoco",
+    )
+    fast.set_model(model)  # as the payload adaptation does
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q, qd = rng.uniform(-2, 2, 3), rng.uniform(-1.5, 1.5, 3)
+        M, b = fast.mass_matrix_and_bias(q, qd)
+        M_ref, b_ref = model.mass_matrix_and_bias(q, qd)
+        np.testing.assert_allclose(M, M_ref, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(b, b_ref, rtol=1e-10, atol=1e-10)

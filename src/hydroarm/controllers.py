@@ -281,10 +281,11 @@ class _ObserverController:
     def _model_terms(self) -> tuple[np.ndarray, np.ndarray]:
         """M(q̂) and b(q̂, q̂̇) of the model now, after this sample's payload update."""
         q_hat, qd_hat = self._estimate
-        M, bias = self.model.mass_matrix_and_bias(q_hat, qd_hat)
+        pred = self.predictor
+        terms = self.model if pred is None else pred
+        M, bias = terms.mass_matrix_and_bias(q_hat, qd_hat)
         if self.payload is None:
             return M, bias
-        pred = self.predictor
         assert pred is not None
         qdd_hat = np.linalg.solve(M, pred.joint_torque + pred.disturbance - bias)
         delta, shift = self.payload.update(q_hat, qd_hat, qdd_hat, pred.disturbance)
@@ -292,7 +293,7 @@ class _ObserverController:
             return M, bias
         pred.shift_disturbance(shift)
         self._use_payload(self.payload.mass)
-        return self.model.mass_matrix_and_bias(q_hat, qd_hat)
+        return pred.mass_matrix_and_bias(q_hat, qd_hat)
 
     def _step_out(self, tau: np.ndarray) -> np.ndarray:
         limit = self.torque_limit

@@ -498,6 +498,7 @@ class PredictorObserver:
                     gravity=model.gravity,
                 )
                 self._mj = (mj_model, mujoco.MjData(mj_model))
+                self._terms_data = mujoco.MjData(mj_model)
                 self._payload_body = mujoco.mj_name2id(
                     mj_model, mujoco.mjtObj.mjOBJ_BODY, "payload"
                 )
@@ -506,6 +507,22 @@ class PredictorObserver:
             inertia = 0.0 if payload is None else payload.inertia
             m.body_mass[self._payload_body] = mass
             m.body_inertia[self._payload_body] = inertia
+
+    def mass_matrix_and_bias(
+        self, q: np.ndarray, qd: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """M(q) (3, 3) [kg·m²] and b(q, q̇) (3,) [N·m] of the model the observer runs.
+
+        With the "mujoco" integrator, from one ``mj_forward`` of its ``paper``-mode
+        model (M with the added mass from ``mj_fullM``, b = ``qfrc_bias`` −
+        ``qfrc_passive``); otherwise from the analytic model. Tests hold the two equal.
+        """
+        if self._mj is None:
+            return self.model.mass_matrix_and_bias(q, qd)
+        m, d = self._mj[0], self._terms_data
+        d.qpos[:], d.qvel[:] = q, qd
+        mujoco.mj_forward(m, d)
+        return plant.joint_inertia(m, d), d.qfrc_bias - d.qfrc_passive
 
     def reset(self, q_meas0: np.ndarray) -> None:
         """Start at the first reading q_meas0 (3,) [rad], at rest, drive idle, d̂ = 0."""
@@ -539,7 +556,7 @@ class PredictorObserver:
             err = q_meas - q
             self._err = err
             if np.any(self._la):
-                M, _ = self.model.mass_matrix_and_bias(q, qd)
+                M, _ = self.mass_matrix_and_bias(q, qd)
                 self._d = self._d + M @ (self._la * err)
             q = q + self._lq * err
             qd = qd + self._lv * err
