@@ -508,9 +508,7 @@ class PredictorObserver:
             m.body_mass[self._payload_body] = mass
             m.body_inertia[self._payload_body] = inertia
 
-    def mass_matrix_and_bias(
-        self, q: np.ndarray, qd: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def mass_matrix_and_bias(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """M(q) (3, 3) [kg·m²] and b(q, q̇) (3,) [N·m] of the model the observer runs.
 
         With the "mujoco" integrator, from one ``mj_forward`` of its ``paper``-mode
