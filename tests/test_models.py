@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -12,6 +13,7 @@ from conftest import PlantFactory
 from hydroarm import kinematics, plant
 from hydroarm.params import ArmParams, LinkParams, Water
 
+REPO = Path(__file__).resolve().parents[1]
 HOME = np.array([0.0, math.pi / 4, -math.pi / 2])
 NAMED_TYPES = {
     "body": (mujoco.mjtObj.mjOBJ_BODY, "nbody"),
@@ -50,6 +52,26 @@ def run_one_second(model: mujoco.MjModel, data: mujoco.MjData) -> None:
 def test_xml_files_step_without_warnings(filename: str) -> None:
     model = load(filename)
     run_one_second(model, mujoco.MjData(model))
+
+
+def test_models_are_package_data() -> None:
+    folder = plant.models_dir()
+    assert folder == Path(plant.__file__).resolve().parent / "models"
+    assert {"scene.xml", "arm.xml"} <= {p.name for p in folder.iterdir()}
+
+
+@pytest.mark.parametrize("filename", ["scene.xml", "arm.xml"])
+def test_top_level_models_include_the_packaged_ones(filename: str) -> None:
+    """models/*.xml (what MuJoCo's viewer opens) is the packaged model, by include."""
+    wrapper = REPO / "models" / filename
+    text = wrapper.read_text()
+    assert f'<include file="../src/hydroarm/models/{filename}"/>' in text
+    assert "<body" not in text  # no second copy of the numbers
+    with plant.callback_suspended():
+        specs = [mujoco.MjSpec.from_file(str(p)) for p in (wrapper, plant.models_dir() / filename)]
+        for spec in specs:
+            spec.compile()
+    assert specs[0].to_xml() == specs[1].to_xml()
 
 
 @pytest.mark.parametrize("payload", [None, 10.0])

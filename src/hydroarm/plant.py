@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import importlib.resources
 import math
 import os
 import weakref
@@ -81,15 +82,28 @@ class PlantError(ValueError):
 
 
 def models_dir() -> Path:
-    """The folder holding arm.xml and scene.xml (``HYDROARM_MODELS`` overrides)."""
+    """The folder holding the MJCF files arm.xml and scene.xml.
+
+    ``$HYDROARM_MODELS`` if set; else the package's data folder ``hydroarm/models``
+    (``src/hydroarm/models/`` in a checkout), located with :mod:`importlib.resources`,
+    so an installed wheel finds its own copy. The repository's top-level ``models/``
+    only includes these files, for MuJoCo's viewer.
+
+    Raises:
+        FileNotFoundError: the folder holds no scene.xml, or the package is not
+            installed as files on disk (MuJoCo resolves ``<include>`` from a folder).
+    """
     env = os.environ.get("HYDROARM_MODELS")
-    if env:
-        return Path(env)
-    here = Path(__file__).resolve()
-    for candidate in (here.parents[2] / "models", here.parent / "models"):
-        if (candidate / "scene.xml").exists():
-            return candidate
-    raise FileNotFoundError("cannot find hydroarm's models/ folder; set HYDROARM_MODELS")
+    folder = Path(env) if env else importlib.resources.files("hydroarm") / "models"
+    if not isinstance(folder, Path):
+        raise FileNotFoundError(
+            f"hydroarm's models are in {folder}, not a folder on disk; install hydroarm "
+            "unzipped or set HYDROARM_MODELS to a folder holding arm.xml and scene.xml"
+        )
+    if not (folder / "scene.xml").is_file():
+        where = "$HYDROARM_MODELS" if env else "the installed package"
+        raise FileNotFoundError(f"no scene.xml in {folder} ({where})")
+    return folder
 
 
 def ellipsoid_fluidcoef(link_coefficients_drag_normal: float) -> list[float]:
@@ -116,7 +130,7 @@ def build_spec(
 
     Args:
         arm: arm parameters; geometry, masses, inertias and centres are written into
-            the bodies, geoms and sites of models/arm.xml.
+            the bodies, geoms and sites of the packaged arm.xml (:func:`models_dir`).
         water: density, viscosity and current.
         mode: hydrodynamics mode, one of :data:`MODES`.
         timestep: plant timestep [s], > 0.

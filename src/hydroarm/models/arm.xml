@@ -4,7 +4,8 @@
   Body frames are the paper's Denavit-Hartenberg frames (Craig's modified
   convention): each joint turns about its body's local z axis and each link is a
   cylinder along its body's local x axis, from the joint to the next one. Units: SI.
-  How every number was derived: models/README.md. The plant (hydroarm.plant) edits
+  How every number was derived: models/README.md in the repository (this file ships
+  in the package; models/arm.xml there includes it). The plant (hydroarm.plant) edits
   masses, centres, geometry and fluid settings from ArmParams/Water before compiling;
   the values written here are those of ArmParams.paper(), and a test holds them equal.
 -->

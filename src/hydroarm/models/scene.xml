@@ -1,7 +1,8 @@
 <!--
   hydroarm water scene: the arm of arm.xml on a seabed, in sea water.
   The medium here (density, viscosity) is MuJoCo's fluid; hydroarm.plant sets it
-  from Water and the chosen hydrodynamics mode before compiling.
+  from Water and the chosen hydrodynamics mode before compiling. This file ships in
+  the package; the repository's models/scene.xml includes it for MuJoCo's viewer.
 -->
 <mujoco model="hydroarm scene">
   <include file="arm.xml"/>
