@@ -313,3 +313,69 @@ payload = [0.0, 5.0]
     np.testing.assert_array_equal(
         sorted(int(line.split(",")[0]) for line in lines[1:]), np.arange(24)
     )
+
+
+def test_fresh_moves_an_unusable_store_aside_and_starts_over(tmp_path, capsys):
+    from hydroarm import cli
+
+    spec = _spec(tmp_path, 'controllers = ["mrc"]\n[set]\n"task.duration" = 0.2\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    garbage = b"not a database\n" * 100
+    (out / sweeps.STORE_NAME).write_bytes(garbage)
+    argv = ["sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet"]
+    assert cli.main(argv) == 2
+    assert "--fresh" in capsys.readouterr().err
+    assert cli.main([*argv, "--fresh"]) == 0
+    assert "moved the old store to" in capsys.readouterr().out
+    (old,) = out.glob(f"{sweeps.STORE_NAME}.old-*")
+    assert old.read_bytes() == garbage  # kept, not deleted
+    assert [r["status"] for r in _rows(out)] == ["ok"]
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_sigterm_stops_the_workers_and_exits_143(tmp_path):
+    spec = _spec(tmp_path, 'replicates = 40\n[set]\n"task.duration" = 0.5\n')
+    out = tmp_path / "out"
+    db = out / sweeps.STORE_NAME
+    cmd = [sys.executable, "-m", "hydroarm.cli", "sweep", str(spec), "--out", str(out)]
+    cmd += ["--workers", "2", "--quiet"]
+    env = {**os.environ, "MUJOCO_GL": "osmesa", "PYTHONPATH": str(ROOT / "src")}
+    # its own process group: the command, its two workers and multiprocessing's helper
+    proc = subprocess.Popen(
+        cmd, env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while _count(db) < 2 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert proc.poll() is None, "the sweep ended before the signal"
+        proc.send_signal(signal.SIGTERM)  # the command only, as a scheduler does
+        _, stderr = proc.communicate(timeout=60)
+        assert proc.returncode == 143, stderr.decode()
+        assert b"terminated (SIGTERM)" in stderr and b"Traceback" not in stderr
+        deadline = time.monotonic() + 10
+        while _group_alive(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _group_alive(proc.pid), "a process of the sweep's group is left"
+    finally:
+        if _group_alive(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    # the store is consistent: intact, every stored episode complete and once
+    conn = sqlite3.connect(db)
+    try:
+        assert conn.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+        rows = conn.execute("SELECT idx, status, metrics FROM episodes").fetchall()
+    finally:
+        conn.close()
+    assert 2 <= len(rows) < 80
+    assert len({r[0] for r in rows}) == len(rows)
+    assert all(status == "ok" and metrics != "{}" for _, status, metrics in rows)

@@ -1,21 +1,95 @@
-"""The ``hydroarm`` command: parse, call, print. The work is done elsewhere."""
+"""The ``hydroarm`` command: parse, call, print. The work is done elsewhere.
+
+Exit status: 0 success; 1 a failed check, or a failure of the machine (no OpenGL,
+no encoder); 2 a user mistake (bad arguments, task file, spec, output path or
+store), named in the message; 3 ``run``: an episode diverged (its finite part was
+written); 130 interrupted (SIGINT); 143 terminated (SIGTERM), 129 hung up (SIGHUP).
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
 import os
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from tqdm import tqdm
 
 #: Exit status for a user mistake (bad arguments, bad task file, unreachable point).
 EXIT_USAGE = 2
+#: Exit status of ``run`` when an episode diverged (the finite part is written).
+EXIT_DIVERGED = 3
+#: Exit status after SIGINT (Ctrl-C); SIGTERM and SIGHUP give 128 + their number.
+EXIT_INTERRUPTED = 130
 
 
 class UsageError(Exception):
     """A mistake in what the user asked for; printed without a traceback."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP arrived: unwinds like Ctrl-C (workers stopped, files consistent).
+
+    Attributes:
+        signum: the signal's number (the exit status is 128 + signum).
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def _terminate_like_interrupt() -> Iterator[None]:
+    """While inside, SIGTERM and SIGHUP raise :class:`Terminated` in the main thread.
+
+    The first one unwinds the command (the executors stop their workers, the stores
+    roll back what is unfinished, staging folders are removed); more of them during
+    that clean-up are ignored so that it can finish.
+    """
+
+    def handler(signum: int, frame: object) -> None:
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.SIG_IGN)
+        raise Terminated(signum)
+
+    try:
+        old = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    except ValueError:  # not the main thread: leave the signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        for sig, previous in old.items():
+            signal.signal(sig, previous)
+
+
+def _number(
+    kind: type, low: float, *, high: float = math.inf, low_open: bool = False
+) -> Callable[[str], float]:
+    """An argparse ``type``: a finite ``kind`` (int or float) in [low, high] (or (low, high])."""
+
+    def parse(text: str) -> float:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"must be {'an integer' if kind is int else 'a number'}, got {text!r}"
+            ) from None
+        bound = f"> {low:g}" if low_open else f">= {low:g}"
+        if high < math.inf:
+            bound += f" and <= {high:g}"
+        if not math.isfinite(value) or value < low or (low_open and value == low) or value > high:
+            what = "an integer" if kind is int else "finite and"
+            raise argparse.ArgumentTypeError(f"must be {what} {bound}, got {text!r}")
+        return value
+
+    return parse
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -38,9 +112,39 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 1 if failures else 0
 
 
+#: Largest plant timestep ``compare`` accepts [s]: beyond it explicit integration of
+#: the arm is unstable.
+COMPARE_MAX_TIMESTEP = 0.01
+
+
+def _check_compare_args(args: argparse.Namespace) -> None:
+    from hydroarm import compare, outputs
+
+    steps = args.duration / args.timestep
+    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+        raise UsageError(
+            f"--duration {args.duration:g} s is {steps:.6g} timesteps of {args.timestep:g} s; "
+            "it must be a whole number"
+        )
+    if round(steps) < compare.SAMPLE_EVERY:
+        raise UsageError(
+            f"--duration {args.duration:g} s must be at least {compare.SAMPLE_EVERY} timesteps "
+            f"({compare.SAMPLE_EVERY * args.timestep:g} s) to give two samples"
+        )
+    outputs.check_file(args.out, "--out", _plot_suffixes())
+
+
+def _plot_suffixes() -> tuple[str, ...]:
+    """The file suffixes matplotlib can write (".png", ".pdf", ...)."""
+    from matplotlib.figure import Figure
+
+    return tuple(sorted(f".{ext}" for ext in Figure().canvas.get_supported_filetypes()))
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     from hydroarm import compare, plant, plots
 
+    _check_compare_args(args)
     modes = plant.MODES
     steps = int(round(args.duration / args.timestep))
     with tqdm(
@@ -62,12 +166,16 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from hydroarm import experiment, taskfile
+    from hydroarm import experiment, outputs, taskfile
 
     exp = taskfile.load(args.task)
     controllers = experiment.CONTROLLERS if args.controller == "both" else (args.controller,)
     if args.video is not None and Path(args.video).suffix.lower() != ".mp4":
         raise UsageError(f"--video must name an .mp4 file, got {args.video}")
+    # before any simulation: the outputs can be written
+    outputs.check_folder(args.out, "--out")
+    if args.video is not None:
+        outputs.check_file(args.video, "--video", (".mp4",))
     env = exp.env
     periods = int(round(env.duration / env.control_period)) * len(controllers)
     frames = int(env.duration * 20) if args.video else 0  # 20 frames per simulated second
@@ -77,9 +185,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         unit="step",
         disable=args.quiet,
     ) as bar:
-        results = experiment.run(
-            exp, controllers=controllers, out=args.out, video=args.video, progress=bar.update
-        )
+        try:
+            results = experiment.run(
+                exp, controllers=controllers, out=args.out, video=args.video, progress=bar.update
+            )
+            diverged = None
+        except experiment.RunDiverged as exc:
+            results, diverged = exc.results, exc
     keys = (
         "joint_ise",
         "task_rms",
@@ -95,6 +207,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"wrote {args.out}/metrics.json, trajectory.npz and figures")
     if args.video:
         print(f"wrote {args.video}")
+    if diverged is not None:
+        for name, exc in diverged.diverged.items():
+            print(
+                f"hydroarm: {name} diverged at t = {exc.time:.3f} s: {exc.cause}; the metrics "
+                'and figures are of its finite part ("status": "diverged" in metrics.json)',
+                file=sys.stderr,
+            )
+        return EXIT_DIVERGED
     return 0
 
 
@@ -105,6 +225,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         text = reproduction.generate(
             tasks_dir=Path(args.tasks),
             tuned=Path(args.tuned) if args.tuned else None,
+            workers=args.workers,
             progress=bar.update,
             set_total=bar.reset,
         )
@@ -128,6 +249,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from hydroarm import sweeps
 
     spec = sweeps.load_spec(args.spec)
+    if args.fresh:
+        moved = sweeps.move_store_aside(args.out)
+        if moved:
+            print(f"moved the old store to {', '.join(str(m) for m in moved)}")
     with (
         sweeps.make_executor(args.executor, args.workers, args.address) as ex,
         tqdm(desc=spec.name, unit="episode", disable=args.quiet) as bar,
@@ -184,14 +309,26 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("check", help="cross-validate the analytic model and the MuJoCo plant")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random states (0)")
-    p.add_argument("--samples", type=int, default=20, help="random states per check (20)")
+    p.add_argument("--seed", type=_number(int, 0), default=0, help="seed of the random states (0)")
+    p.add_argument(
+        "--samples", type=_number(int, 1), default=20, help="random states per check, >= 1 (20)"
+    )
     p.set_defaults(func=_cmd_check)
 
     p = sub.add_parser("compare", help="open-loop analytic model vs plant in each mode")
     p.add_argument("--out", default="videos/compare.png", help="plot file (PNG)")
-    p.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (10)")
-    p.add_argument("--timestep", type=float, default=0.001, help="step [s] (0.001)")
+    p.add_argument(
+        "--duration",
+        type=_number(float, 0.0, low_open=True),
+        default=10.0,
+        help="simulated time [s], a whole number of timesteps (10)",
+    )
+    p.add_argument(
+        "--timestep",
+        type=_number(float, 0.0, high=COMPARE_MAX_TIMESTEP, low_open=True),
+        default=0.001,
+        help=f"step [s], at most {COMPARE_MAX_TIMESTEP:g} (0.001)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_compare)
 
@@ -210,8 +347,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="docs/reproduction.md", help="report file (Markdown)")
     p.add_argument(
         "--tuned",
-        default="docs/tuning/best_gains.toml",
-        help="gains from `hydroarm tune` to run the tasks with too (skipped if absent)",
+        default="docs/tuning/matched_pid/best_gains.toml",
+        help="PID gains matched to the MRC (`hydroarm tune tasks/tune_matched_pid.toml`) "
+        "for the fair comparison (skipped if absent)",
+    )
+    p.add_argument(
+        "--workers", type=int, default=None, help="episode processes (default: min(2, CPUs))"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce)
@@ -221,6 +362,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="results folder (sweep.sqlite, episodes.csv)")
     _executor_args(p)
     p.add_argument("--retry-failed", action="store_true", help="run failed episodes again")
+    p.add_argument(
+        "--fresh",
+        action="store_true",
+        help="start over: move an existing DIR/sweep.sqlite aside (renamed, not deleted)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
 
@@ -241,7 +387,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _executor_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--workers", type=int, default=_default_workers(), help="worker processes (CPUs)"
+        "--workers",
+        type=_number(int, 1),
+        default=_default_workers(),
+        help="worker processes, >= 1 (CPUs)",
     )
     p.add_argument("--executor", choices=("local", "ray"), default="local")
     p.add_argument("--address", default=None, help="Ray cluster to join (default: start one)")
@@ -254,21 +403,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     from hydroarm.kinematics import WorkspaceError
+    from hydroarm.outputs import OutputError
     from hydroarm.params import ParameterError
     from hydroarm.video import RenderError
 
     try:
-        return int(args.func(args))
-    except (UsageError, WorkspaceError, ParameterError) as exc:
+        with _terminate_like_interrupt():
+            return int(args.func(args))
+    except (UsageError, WorkspaceError, ParameterError, OutputError) as exc:
         print(f"hydroarm: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except RenderError as exc:
         # the machine cannot render or encode: not the user's input, but no traceback
         print(f"hydroarm: error: {exc}", file=sys.stderr)
         return 1
+    except Terminated as exc:
+        print(f"hydroarm: terminated ({signal.Signals(exc.signum).name})", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("hydroarm: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

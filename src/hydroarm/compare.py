@@ -12,6 +12,7 @@ all of the hydrodynamics.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Sequence
 
 import mujoco
@@ -19,7 +20,10 @@ import numpy as np
 
 from hydroarm import plant
 from hydroarm.dynamics import AnalyticModel
-from hydroarm.params import ArmParams, Water
+from hydroarm.params import ArmParams, ParameterError, Water
+
+#: Record every this many steps by default.
+SAMPLE_EVERY = 10
 
 #: Initial joint angles [rad] of the comparison: the model's ``home`` keyframe.
 Q0 = np.array([0.0, np.pi / 4, -np.pi / 2])
@@ -63,7 +67,7 @@ def run_comparison(
     modes: Sequence[str] = plant.MODES,
     duration: float = 10.0,
     timestep: float = 0.001,
-    sample_every: int = 10,
+    sample_every: int = SAMPLE_EVERY,
     progress: Callable[[int], None] | None = None,
 ) -> Comparison:
     """Drive the analytic model and the plant in each mode with the same torques.
@@ -79,7 +83,21 @@ def run_comparison(
 
     Returns:
         The sampled trajectories.
+
+    Raises:
+        ParameterError: a duration or timestep that is not finite and > 0, a
+            sample_every < 1, or fewer than two samples.
     """
+    for name, value in (("duration", duration), ("timestep", timestep)):
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise ParameterError(f"{name} must be a finite number > 0 [s], got {value!r}")
+    if isinstance(sample_every, bool) or not isinstance(sample_every, int) or sample_every < 1:
+        raise ParameterError(f"sample_every must be an integer >= 1, got {sample_every!r}")
+    if int(round(duration / timestep)) < sample_every:
+        raise ParameterError(
+            f"duration ({duration} s) must hold at least sample_every ({sample_every}) "
+            f"timesteps of {timestep} s"
+        )
     arm = ArmParams.paper() if arm is None else arm
     water = Water() if water is None else water
     analytic = AnalyticModel(arm, water)

@@ -4,6 +4,13 @@ The plant advances between controller updates in one native call; the policy, it
 observer and the sensor run once per control period. The record has two rates:
 the plant's state every ``EnvConfig.record_every`` steps (10 ms by default), and
 the controller's quantities at each control instant.
+
+An episode diverges when the plant's state becomes non-finite, MuJoCo reports an
+instability or a warning (dm_control's ``PhysicsError``), or the controller's state
+becomes non-finite (a :class:`hydroarm._checks.NonFiniteError` from its observer, or
+non-finite torques). :func:`run_episode` then raises :class:`DivergedError` with the
+time, the cause and the record of the finite part; any other exception is a bug and
+propagates as it is.
 """
 
 from __future__ import annotations
@@ -13,8 +20,10 @@ from collections.abc import Callable, Mapping
 from typing import Protocol
 
 import numpy as np
+from dm_control.rl.control import PhysicsError
 
 from hydroarm import kinematics
+from hydroarm._checks import NonFiniteError
 from hydroarm.suite.tracking import EnvConfig, build_environment
 
 
@@ -33,7 +42,42 @@ class Policy(Protocol):
 
 
 class DivergedError(RuntimeError):
-    """The plant's state became non-finite or MuJoCo reported an instability."""
+    """The episode diverged: a non-finite plant or controller state, a MuJoCo instability.
+
+    Args:
+        message: what happened, with the time.
+        time: simulated time of the divergence [s] (NaN if unknown).
+        cause: the cause in words.
+        episode: the record of the finite part (None if not available).
+        model: the compiled plant model (for rendering the finite part).
+
+    Attributes:
+        time, cause, episode, model: as given.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        time: float = float("nan"),
+        cause: str = "",
+        episode: Episode | None = None,
+        model: object = None,
+    ) -> None:
+        super().__init__(message)
+        self.time = time
+        self.cause = cause or message
+        self.episode = episode
+        self.model = model
+
+
+class _Divergence(Exception):
+    """Internal: ends the episode loop; becomes a DivergedError with the partial record."""
+
+    def __init__(self, time: float, cause: str) -> None:
+        super().__init__(cause)
+        self.time = time
+        self.cause = cause
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,10 +146,13 @@ def run_episode(
         The episode record and the compiled plant model (for rendering).
 
     Raises:
-        DivergedError: the plant's state became non-finite.
+        DivergedError: the plant or the controller diverged (see the module
+            docstring); it carries the time, the cause and the finite part's record.
     """
     env, task = build_environment(config, extra_spec_edits=extra_spec_edits)
     physics = env.physics
+    diverged: _Divergence | None = None
+    last_row = None
     try:
         ts = env.reset()
         physics.start_recording(config.record_every)
@@ -124,30 +171,93 @@ def run_episode(
                 "reward",
             )
         }
-        while not ts.last():
-            obs = ts.observation
-            action = np.asarray(policy(obs), dtype=float)
-            q_hat, qd_hat = policy.estimate
-            ctl["control_time"].append(float(obs["time"]))
-            ctl["q_meas"].append(obs["joint_pos"])
-            ctl["q_hat"].append(np.array(q_hat))
-            ctl["qd_hat"].append(np.array(qd_hat))
-            ctl["q_true_control"].append(physics.joint_angles())
-            ctl["command"].append(action)
-            ts = env.step(action)
-            ctl["motor_command"].append(task.driver.last_command.copy())
-            ctl["saturated"].append(task.driver.saturated.copy())
-            ctl["reward"].append(np.float64(ts.reward))
-            if not np.all(np.isfinite(physics.data.qpos)) or np.any(
-                physics.data.warning.number[:] > 0
-            ):
-                raise DivergedError(f"the plant diverged at t = {physics.data.time:.3f} s")
-            if progress is not None:
-                progress(1)
+        try:
+            while not ts.last():
+                obs = ts.observation
+                t_obs = float(obs["time"])
+                last_row = _state_row(physics)
+                try:
+                    action = np.asarray(policy(obs), dtype=float)
+                    q_hat, qd_hat = policy.estimate
+                except NonFiniteError as exc:
+                    raise _Divergence(
+                        t_obs, f"the controller's state became non-finite: {exc}"
+                    ) from exc
+                if not (np.all(np.isfinite(action)) and np.all(np.isfinite(q_hat))):
+                    raise _Divergence(
+                        t_obs,
+                        f"the controller returned non-finite values: torque {action.tolist()}, "
+                        f"estimate {np.asarray(q_hat).tolist()}",
+                    )
+                ctl["control_time"].append(t_obs)
+                ctl["q_meas"].append(obs["joint_pos"])
+                ctl["q_hat"].append(np.array(q_hat))
+                ctl["qd_hat"].append(np.array(qd_hat))
+                ctl["q_true_control"].append(physics.joint_angles())
+                ctl["command"].append(action)
+                try:
+                    ts = env.step(action)
+                except PhysicsError as exc:
+                    raise _Divergence(t_obs, f"MuJoCo reported an unstable plant: {exc}") from exc
+                ctl["motor_command"].append(task.driver.last_command.copy())
+                ctl["saturated"].append(task.driver.saturated.copy())
+                ctl["reward"].append(np.float64(ts.reward))
+                _check_plant(physics)
+                if progress is not None:
+                    progress(1)
+        except _Divergence as exc:
+            diverged = exc
         rec = physics.records()
         model = physics.model.ptr
     finally:
         env.close()
+    if diverged is not None:
+        rec = rec[: _finite_rows(rec)]
+        # the records of the period that failed are lost: end on its (finite) start
+        if last_row is not None and (len(rec) == 0 or rec[-1, 0] < last_row[0] - 1e-12):
+            rec = np.vstack([rec, last_row[None]])
+        k = min(len(v) for v in ctl.values())
+        ctl = {key: v[:k] for key, v in ctl.items()}
+        partial = _assemble(config, task, rec, ctl)
+        raise DivergedError(
+            f"diverged at t = {diverged.time:.3f} s: {diverged.cause}",
+            time=diverged.time,
+            cause=diverged.cause,
+            episode=partial,
+            model=model,
+        ) from diverged.__cause__
+    return _assemble(config, task, rec, ctl), model
+
+
+def _check_plant(physics: object) -> None:
+    """Raise :class:`_Divergence` if the plant's state is non-finite or MuJoCo warned."""
+    data = physics.data  # type: ignore[attr-defined]
+    if not np.all(np.isfinite(data.qpos)) or not np.all(np.isfinite(data.qvel)):
+        raise _Divergence(float(data.time), "the plant's state became non-finite")
+    warned = np.flatnonzero(data.warning.number[:] > 0)
+    if warned.size:
+        import mujoco
+
+        names = ", ".join(mujoco.mjtWarning(int(i)).name for i in warned)
+        raise _Divergence(float(data.time), f"MuJoCo warned: {names}")
+
+
+def _state_row(physics: object) -> np.ndarray:
+    """The plant now, as a row of ``ArmPhysics.records()``: time, qpos, qvel, sensordata."""
+    data = physics.data  # type: ignore[attr-defined]
+    return np.concatenate([[data.time], data.qpos, data.qvel, data.sensordata])
+
+
+def _finite_rows(rec: np.ndarray) -> int:
+    """How many leading rows of the record are finite."""
+    bad = np.flatnonzero(~np.all(np.isfinite(rec), axis=1))
+    return int(bad[0]) if bad.size else len(rec)
+
+
+def _assemble(
+    config: EnvConfig, task: object, rec: np.ndarray, ctl: dict[str, list[np.ndarray]]
+) -> Episode:
+    """The :class:`Episode` of the plant's records and the controller's lists."""
     nq, nv = 3, 3
     t = rec[:, 0]
     q = rec[:, 1 : 1 + nq]
@@ -156,19 +266,27 @@ def run_episode(
     # sensors of arm.xml: jointpos ×3, jointvel ×3, tool framepos, actuatorfrc ×3
     p = sens[:, 6:9]
     torque = sens[:, 9:12]
-    ref = task.reference
-    q_des = np.array([ref.sample(min(ti, config.duration))[0] for ti in t])
-    p_des = np.array([ref.traj.sample(min(ti, config.duration))[0] for ti in t])
-    ctl_arr = {k: np.array(v, dtype=float) for k, v in ctl.items()}
-    ctl_arr["saturated"] = np.array(ctl["saturated"], dtype=bool)
+    ref = task.reference  # type: ignore[attr-defined]
+    q_des = np.array([ref.sample(min(ti, config.duration))[0] for ti in t]).reshape(-1, 3)
+    p_des = np.array([ref.traj.sample(min(ti, config.duration))[0] for ti in t]).reshape(-1, 3)
+    # (K,) or (K, 3) even when K = 0 (an episode that diverged at once)
+    ctl_arr = {
+        k: np.array(v, dtype=float).reshape((-1,) if k in ("control_time", "reward") else (-1, 3))
+        for k, v in ctl.items()
+    }
+    ctl_arr["saturated"] = np.array(ctl["saturated"], dtype=bool).reshape(-1, 3)
     # motor command in force at each fine sample: zero-order hold of the commands
     k_of_sample = np.clip(
         np.searchsorted(ctl_arr["control_time"], t + 1e-9, side="right") - 1,
         0,
-        len(ctl_arr["control_time"]) - 1,
+        max(0, len(ctl_arr["control_time"]) - 1),
     )
-    motor = ctl_arr["motor_command"][k_of_sample]
-    episode = Episode(
+    motor = (
+        ctl_arr["motor_command"][k_of_sample]
+        if len(ctl_arr["motor_command"])
+        else np.zeros((len(t), 3))
+    )
+    return Episode(
         time=t,
         q=q,
         qd=qd,
@@ -179,7 +297,6 @@ def run_episode(
         motor=motor,
         **ctl_arr,
     )
-    return episode, model
 
 
 def task_error(episode: Episode) -> np.ndarray:

@@ -10,28 +10,34 @@
   paper's Figs 3–11 with both controllers on each figure;
 * optionally an MP4 video, the controllers side by side.
 
-Everything is written into a staging folder first and moved into ``DIR`` only when
-all of it exists, so a failure leaves nothing half-written there.
+The output paths are checked before any episode runs. Everything (the video too) is
+written into staging folders next to its targets first and renamed onto them only
+when all of it exists, so a failure leaves ``DIR`` as it was; staging folders left by
+a killed process are removed by the next run.
+
+An episode that diverges is a result: its finite part is measured and written like
+the others, ``metrics.json`` says ``"status": "diverged"`` with the time and cause,
+and :func:`run` raises :class:`RunDiverged` after writing.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
-import shutil
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from hydroarm import metrics, plots, trajectories
+from hydroarm import metrics, outputs, plots, trajectories
+from hydroarm._checks import StateError
 from hydroarm.adaptation import PayloadAdaptation, PayloadEstimator
 from hydroarm.controllers import MRCController, PIDController
 from hydroarm.drive import DriveModel
 from hydroarm.dynamics import AnalyticModel
-from hydroarm.episode import Episode, run_episode
+from hydroarm.episode import DivergedError, Episode, run_episode
 from hydroarm.observer import PredictorObserver, SampledGains, bandwidth_gains, table2_gains
 from hydroarm.params import Payload, Water
 from hydroarm.suite.tracking import EnvConfig
@@ -154,6 +160,27 @@ def path_points(env: EnvConfig, n: int = 120) -> np.ndarray:
     return np.array([traj.sample(t)[0] for t in np.linspace(0.0, env.duration, n)])
 
 
+class RunDiverged(DivergedError):
+    """One or more episodes of :func:`run` diverged; the finite parts were written.
+
+    Attributes:
+        results: controller name → metrics (of the finite part where it diverged).
+        diverged: controller name → its :class:`~hydroarm.episode.DivergedError`.
+    """
+
+    def __init__(
+        self, results: dict[str, dict[str, float]], diverged: dict[str, DivergedError]
+    ) -> None:
+        first = next(iter(diverged.values()))
+        super().__init__(
+            "; ".join(f"{name}: {exc}" for name, exc in diverged.items()),
+            time=first.time,
+            cause=first.cause,
+        )
+        self.results = results
+        self.diverged = diverged
+
+
 def run(
     exp: Experiment,
     *,
@@ -177,10 +204,17 @@ def run(
     Raises:
         WorkspaceError: the trajectory or initial point is unreachable (before any
             episode runs).
+        OutputError: ``out`` or ``video`` cannot be written (before any episode runs).
+        RunDiverged: an episode diverged (after the outputs of every episode, the
+            finite part of the diverged one, were written).
     """
     unknown = [c for c in controllers if c not in CONTROLLERS]
     if unknown:
         raise ValueError(f"unknown controller(s) {unknown}; choose from {CONTROLLERS}")
+    if out is not None:
+        outputs.check_folder(out, "out")
+    if video is not None:
+        outputs.check_file(video, "video", (".mp4",))
     env = exp.env
     nominal = env.nominal_arm()
     trajectories.validate(nominal, env.trajectory(), elbow=env.elbow)
@@ -193,32 +227,59 @@ def run(
         edits = (path_markers(path_points(env)),)
     episodes: dict[str, Episode] = {}
     models = {}
+    diverged: dict[str, DivergedError] = {}
     for name in controllers:
-        episodes[name], models[name] = run_episode(
-            env, make_policy(exp, name), progress=progress, extra_spec_edits=edits
-        )
-    results = {name: episode_metrics(env, ep) for name, ep in episodes.items()}
-    if out is None and video is None:
-        return results
-
-    # stage next to the destination so that the final moves are renames
-    anchor = Path(out) if out is not None else Path(video).parent
-    anchor.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".hydroarm-staging-", dir=anchor))
-    try:
-        moves: list[tuple[Path, Path]] = []
-        if out is not None:
-            names = _write_outputs(exp, episodes, results, staging)
-            moves += [(staging / n, Path(out) / n) for n in names]
-        if video is not None:
-            _write_video(episodes, models, staging / "video.mp4", progress=progress)
-            moves.append((staging / "video.mp4", Path(video)))
-        for src, dst in moves:
-            dst.parent.mkdir(parents=True, exist_ok=True)
-            shutil.move(str(src), str(dst))
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        try:
+            episodes[name], models[name] = run_episode(
+                env, make_policy(exp, name), progress=progress, extra_spec_edits=edits
+            )
+        except DivergedError as exc:
+            if exc.episode is None:
+                raise
+            episodes[name], models[name] = exc.episode, exc.model
+            diverged[name] = exc
+    results = {name: _finite_part_metrics(env, ep) for name, ep in episodes.items()}
+    if out is not None or video is not None:
+        with outputs.Staging() as stage:
+            if out is not None:
+                folder = stage.folder(out)
+                for n in _write_outputs(exp, episodes, results, folder, diverged=diverged):
+                    stage.move(folder / n, Path(out) / n)
+            if video is not None:
+                staged = stage.folder(Path(video).parent) / Path(video).name
+                _write_video(episodes, models, staged, progress=progress)
+                stage.move(staged, video)
+            stage.commit()
+    if diverged:
+        raise RunDiverged(results, diverged)
     return results
+
+
+def _finite_part_metrics(env: EnvConfig, ep: Episode) -> dict[str, float]:
+    """:func:`episode_metrics`, or those of a diverged episode's finite part.
+
+    A finite part that ends before the transient cut-off has its "after cut" metrics
+    over its second half; one with fewer than two samples has no metrics.
+    """
+    if len(ep.time) >= 2 and len(ep.control_time) >= 1:
+        try:
+            return episode_metrics(env, ep)
+        except StateError:
+            span = float(ep.time[-1] - ep.time[0])
+            if span > 0 and len(ep.control_time) >= 4:
+                return episode_metrics(dataclasses.replace(env, duration=span), ep)
+    return {}
+
+
+#: The files :func:`run` writes into ``out``.
+OUTPUT_FILES = (
+    "metrics.json",
+    "trajectory.npz",
+    "joint_errors.png",
+    "task_errors.png",
+    "path_3d.png",
+    "torques.png",
+)
 
 
 def _write_outputs(
@@ -226,13 +287,24 @@ def _write_outputs(
     episodes: dict[str, Episode],
     results: dict[str, dict[str, float]],
     staging: Path,
+    *,
+    diverged: dict[str, DivergedError] | None = None,
 ) -> tuple[str, ...]:
     env = exp.env
+    diverged = diverged or {}
     doc = {
         "task": exp.source,
+        "status": "diverged" if diverged else "ok",
         "transient_cutoff_s": transient_cutoff(env),
         "units": "see hydroarm.metrics: errors rad (joint) and m (task), torques N·m, time s",
-        "controllers": results,
+        # a diverged controller's metrics are those of its finite part (NaN → null)
+        "controllers": {
+            name: {k: v if math.isfinite(v) else None for k, v in res.items()}
+            for name, res in results.items()
+        },
+        "diverged": {
+            name: {"time_s": exc.time, "cause": exc.cause} for name, exc in diverged.items()
+        },
         "settings": dumps(exp),
     }
     (staging / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
@@ -264,14 +336,7 @@ def _write_outputs(
     plots.plot_torques(
         episodes, staging / "torques.png", title=title, saturation=env.actuator.saturation
     )
-    return (
-        "metrics.json",
-        "trajectory.npz",
-        "joint_errors.png",
-        "task_errors.png",
-        "path_3d.png",
-        "torques.png",
-    )
+    return OUTPUT_FILES
 
 
 def _write_video(
@@ -285,10 +350,16 @@ def _write_video(
 
     panes = []
     for name, ep in episodes.items():
-        pane = video.render_frames(models[name], ep.time, ep.q, progress=progress)
+        if len(ep.time):
+            pane = video.render_frames(models[name], ep.time, ep.q, progress=progress)
+        else:  # diverged in its first control period: nothing to show
+            pane = np.zeros((1, 360, 480, 3), dtype=np.uint8)
         # a strip along the top in the controller's colour of the figures
         pane[:, :8] = np.array(plots.controller_rgb(name), dtype=np.uint8)
         panes.append(pane)
+    # a diverged episode is shorter: its pane holds its last frame to the end
+    n = max(len(p) for p in panes)
+    panes = [np.concatenate([p, np.repeat(p[-1:], n - len(p), axis=0)]) for p in panes]
     frames = np.concatenate(panes, axis=2) if len(panes) > 1 else panes[0]
     video.write_video(path, frames)
 

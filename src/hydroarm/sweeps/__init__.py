@@ -85,6 +85,7 @@ from hydroarm.sweeps.store import (
     Store,
     SweepResult,
     export_csv,
+    move_store_aside,
     open_store,
     run_sweep,
 )
@@ -116,6 +117,7 @@ __all__ = [
     "load_results",
     "load_spec",
     "make_executor",
+    "move_store_aside",
     "open_store",
     "parse_spec",
     "report_rows",

@@ -75,11 +75,20 @@ class Executor:
     def close(self) -> None:
         """Release the workers."""
 
+    def terminate(self) -> None:
+        """Stop the workers now, abandoning what they run (on an interrupt or a signal)."""
+        self.close()
+
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        # leaving on an exception (Ctrl-C, SIGTERM, an error): stop the workers instead
+        # of waiting for the episodes they run
+        if exc_type is not None:
+            self.terminate()
+        else:
+            self.close()
 
 
 class _Indexed:
@@ -153,6 +162,24 @@ class LocalExecutor(Executor):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+    def terminate(self) -> None:
+        """Kill the worker processes (SIGTERM, then SIGKILL after 5 s) and wait for them."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        # ProcessPoolExecutor has no public handle on its processes; without this they
+        # would finish their episodes (or sleep on the queue) after we are gone
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.join(timeout=5.0)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(timeout=5.0)
 
 
 class _WorkerDied:

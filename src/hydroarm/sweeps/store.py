@@ -44,6 +44,33 @@ CREATE TABLE IF NOT EXISTS episodes (
 
 STORE_NAME = "sweep.sqlite"
 CSV_NAME = "episodes.csv"
+#: The tables of a store and their columns, as :data:`_SCHEMA` creates them.
+_TABLES = {
+    "meta": ("key", "value"),
+    "episodes": (
+        "key",
+        "idx",
+        "controller",
+        "replicate",
+        "seed",
+        "params",
+        "status",
+        "reason",
+        "metrics",
+        "wall_s",
+        "worker",
+        "finished_at",
+    ),
+}
+
+
+def _unusable(path: Path, reason: str) -> SweepError:
+    """The error for a store that cannot be opened: the file, the reason, the remedy."""
+    return SweepError(
+        f"{path}: cannot open the sweep store: {reason}. Move it away or delete it, or "
+        f"run `hydroarm sweep` with --fresh to rename it to {path.name}.old-<time> and "
+        "start over"
+    )
 
 
 class Store:
@@ -51,16 +78,55 @@ class Store:
 
     Args:
         path: the database file.
+
+    Raises:
+        SweepError: the file is not a sweep store (not SQLite, damaged, another
+            program's database, a folder), naming it, the reason and the remedy.
     """
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.conn = sqlite3.connect(self.path, timeout=60.0)
-        self.conn.execute("PRAGMA journal_mode=WAL")
-        self.conn.execute("PRAGMA synchronous=FULL")
-        with self.conn:
-            self.conn.executescript(_SCHEMA)
+        if self.path.exists() and not self.path.is_file():
+            raise _unusable(self.path, "it is not a file")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise SweepError(
+                f"{self.path.parent}: cannot create the folder: {exc.strerror}"
+            ) from exc
+        try:
+            self.conn = sqlite3.connect(self.path, timeout=60.0)
+        except sqlite3.Error as exc:
+            raise _unusable(self.path, str(exc)) from exc
+        try:
+            self._check()
+            self.conn.execute("PRAGMA journal_mode=WAL")
+            self.conn.execute("PRAGMA synchronous=FULL")
+            with self.conn:
+                self.conn.executescript(_SCHEMA)
+        except sqlite3.DatabaseError as exc:
+            self.conn.close()
+            raise _unusable(self.path, str(exc)) from exc
+        except SweepError:
+            self.conn.close()
+            raise
+
+    def _check(self) -> None:
+        """Raise if the database is damaged or holds tables that are not a sweep's."""
+        (verdict,) = self.conn.execute("PRAGMA quick_check").fetchone()
+        if verdict != "ok":
+            raise _unusable(self.path, f"the database is damaged ({verdict})")
+        tables = {
+            name: tuple(col for _, col, *_ in self.conn.execute(f'PRAGMA table_info("{name}")'))
+            for (name,) in self.conn.execute(
+                "SELECT name FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%'"
+            )
+        }
+        if tables and tables != {k: v for k, v in _TABLES.items() if k in tables}:
+            raise _unusable(
+                self.path,
+                f"it is another program's database (tables: {', '.join(sorted(tables))})",
+            )
 
     def meta(self) -> dict[str, str]:
         """The meta table."""
@@ -77,8 +143,8 @@ class Store:
         if old is not None and old != fp:
             raise SweepError(
                 f"{self.path.parent} holds results of a different sweep (the spec, its base "
-                "task file or hydroarm's expansion changed); use another --out or delete "
-                f"{self.path}"
+                "task file or hydroarm's expansion changed); use another --out, or --fresh "
+                f"to move {self.path} aside and start over"
             )
         if old is None:
             axes = [
@@ -163,6 +229,32 @@ def open_store(out: str | os.PathLike[str], *, must_exist: bool = False) -> Stor
     if must_exist and not path.exists():
         raise SweepError(f"{out}: no sweep results here ({STORE_NAME} is missing)")
     return Store(path)
+
+
+def move_store_aside(out: str | os.PathLike[str]) -> list[Path]:
+    """Rename the store of ``out`` (and its WAL files) to ``*.old-<time>`` (``--fresh``).
+
+    Nothing is deleted: the old results stay next to the new ones under the new name.
+
+    Returns:
+        The new names of what was moved (empty if there was no store).
+
+    Raises:
+        SweepError: a file cannot be renamed.
+    """
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    moved = []
+    for suffix in ("", "-wal", "-shm"):
+        src = Path(out) / f"{STORE_NAME}{suffix}"
+        if not (src.exists() or src.is_symlink()):
+            continue
+        dst = src.with_name(f"{STORE_NAME}.old-{stamp}{suffix}")
+        try:
+            os.replace(src, dst)
+        except OSError as exc:
+            raise SweepError(f"{src}: cannot move it aside: {exc.strerror}") from exc
+        moved.append(dst)
+    return moved
 
 
 def export_csv(store: Store, path: str | os.PathLike[str]) -> Path:
