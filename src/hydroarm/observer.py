@@ -47,6 +47,7 @@ import numpy as np
 
 from hydroarm import plant
 from hydroarm._checks import vector
+from hydroarm.drive import DriveModel
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.params import ParameterError
 
@@ -131,6 +132,76 @@ class ObserverGains(GainsMixin):
         return cls()
 
 
+class ModelIntegrator:
+    """The observer's model: one integration step, and M and b, on either backend.
+
+    "analytic": the classical RK4 of :meth:`AnalyticModel.step_rk4` and the model's
+    own :meth:`~AnalyticModel.mass_matrix_and_bias`. "mujoco": MuJoCo's RK4 at the same
+    step on a ``paper``-mode model of the same arm and water, whose equations are the
+    analytic model's to round-off (the same method on the same equations, at native
+    speed), and M, b from one ``mj_forward`` (M with the added mass from
+    ``mj_fullM``, b = ``qfrc_bias`` − ``qfrc_passive``). A payload (e.g. an online
+    estimate) is carried by :meth:`set_model`; on MuJoCo it is the payload body's mass
+    and inertia, changed at run time.
+
+    Args:
+        model: the analytic model (the reference; its arm, water and gravity define
+            the MuJoCo model too).
+        timestep: integration step [s], > 0.
+        integrator: "analytic" or "mujoco".
+    """
+
+    def __init__(self, model: AnalyticModel, *, timestep: float, integrator: Integrator) -> None:
+        if integrator not in INTEGRATORS:
+            raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+        self.timestep = float(timestep)
+        self.integrator = integrator
+        self._mj: tuple[mujoco.MjModel, mujoco.MjData, mujoco.MjData] | None = None
+        self._payload_body = -1
+        self.model = model
+        self.set_model(model)
+
+    def set_model(self, model: AnalyticModel) -> None:
+        """Run ``model`` from now on (its payload may differ; arm and water may not)."""
+        self.model = model
+        if self.integrator != "mujoco":
+            return
+        payload = model.arm.payload
+        if self._mj is None:
+            arm = model.arm if payload is not None else _with_unit_payload(model.arm)
+            mj_model = plant.build_model(
+                arm,
+                model.water,
+                mode="paper",
+                timestep=self.timestep,
+                integrator="RK4",
+                gravity=model.gravity,
+            )
+            self._mj = (mj_model, mujoco.MjData(mj_model), mujoco.MjData(mj_model))
+            self._payload_body = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, "payload")
+        m = self._mj[0]
+        m.body_mass[self._payload_body] = 0.0 if payload is None else payload.mass
+        m.body_inertia[self._payload_body] = 0.0 if payload is None else payload.inertia
+
+    def step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One step of ``timestep`` under joint torque τ (3,) [N·m]: the new (q, q̇)."""
+        if self._mj is None:
+            return self.model.step_rk4(q, qd, tau, self.timestep)
+        m, d, _ = self._mj
+        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
+        mujoco.mj_step(m, d)
+        return d.qpos.copy(), d.qvel.copy()
+
+    def mass_matrix_and_bias(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """M(q) (3, 3) [kg·m²] and b(q, q̇) (3,) [N·m]; tests hold the backends equal."""
+        if self._mj is None:
+            return self.model.mass_matrix_and_bias(q, qd)
+        m, _, d = self._mj
+        d.qpos[:], d.qvel[:] = q, qd
+        mujoco.mj_forward(m, d)
+        return plant.joint_inertia(m, d), d.qfrc_bias - d.qfrc_passive
+
+
 class PDObserver:
     """Discrete PD observer of joint positions and velocities (see the module docstring).
 
@@ -187,17 +258,10 @@ class PDObserver:
         self.actuator_lag = float(actuator_lag)
         self.correct_model = bool(correct_model)
         self.integrator = integrator
-        self._mj: tuple[mujoco.MjModel, mujoco.MjData] | None = None
-        if integrator == "mujoco":
-            mj_model = plant.build_model(
-                model.arm,
-                model.water,
-                mode="paper",
-                timestep=self.period / self.substeps,
-                integrator="RK4",
-                gravity=model.gravity,
-            )
-            self._mj = (mj_model, mujoco.MjData(mj_model))
+        self._model = ModelIntegrator(
+            model, timestep=self.period / self.substeps, integrator=integrator
+        )
+        self._lag = DriveModel(lag=self.actuator_lag, period=self.period)
         self.measurement_delay = int(measurement_delay)
         self._history: deque[np.ndarray] = deque(maxlen=self.measurement_delay + 1)
         self._tau_applied = np.zeros(3)
@@ -243,28 +307,12 @@ class PDObserver:
         dt = self.period / self.substeps
         q, qd = self._q, self._qd
         for _ in range(self.substeps):
-            if self.actuator_lag > 0.0:
-                # exact mean over the substep of the lagged torque, then its end value
-                decay = math.exp(-dt / self.actuator_lag)
-                gap = self._tau_applied - command
-                applied = command + gap * self.actuator_lag / dt * (1.0 - decay)
-                self._tau_applied = command + gap * decay
-            else:
-                applied = self._tau_applied = command
+            # exact mean over the substep of the lagged torque, then its end value
+            applied, self._tau_applied = self._lag.advance(self._tau_applied, command, dt)
             drive = applied + self._corr if self.correct_model else applied
-            q, qd = self._step(q, qd, drive, dt)
+            q, qd = self._model.step(q, qd, drive)
         self._q, self._qd = q, qd
         self._history.append(q.copy())
-
-    def _step(
-        self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        if self._mj is None:
-            return self.model.step_rk4(q, qd, tau, dt)
-        m, d = self._mj
-        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
-        mujoco.mj_step(m, d)
-        return d.qpos.copy(), d.qvel.copy()
 
     @property
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
@@ -447,7 +495,7 @@ class PredictorObserver:
         self,
         model: AnalyticModel,
         gains: SampledGains,
-        drive: Any,
+        drive: DriveModel,
         *,
         substeps: int = 5,
         measurement_delay: int = 0,
@@ -470,9 +518,10 @@ class PredictorObserver:
         self._lq = np.array(gains.l_q)
         self._lv = np.array(gains.l_v)
         self._la = np.array(gains.l_a)
-        self._mj: tuple[mujoco.MjModel, mujoco.MjData] | None = None
+        self._model = ModelIntegrator(
+            model, timestep=self.period / self.substeps, integrator=integrator
+        )
         self.model = model
-        self.set_model(model)
         self._base = (np.zeros(3), np.zeros(3), np.zeros(3))  # q, q̇, τ_a at t_b
         self._next_base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._pending: deque[np.ndarray] = deque()  # commands sent at t_b, t_b+1, …
@@ -485,42 +534,11 @@ class PredictorObserver:
     def set_model(self, model: AnalyticModel) -> None:
         """Run ``model`` from now on (e.g. with an updated payload estimate)."""
         self.model = model
-        if self.integrator == "mujoco":
-            payload = model.arm.payload
-            if self._mj is None:
-                arm = model.arm if payload is not None else _with_unit_payload(model.arm)
-                mj_model = plant.build_model(
-                    arm,
-                    model.water,
-                    mode="paper",
-                    timestep=self.period / self.substeps,
-                    integrator="RK4",
-                    gravity=model.gravity,
-                )
-                self._mj = (mj_model, mujoco.MjData(mj_model))
-                self._terms_data = mujoco.MjData(mj_model)
-                self._payload_body = mujoco.mj_name2id(
-                    mj_model, mujoco.mjtObj.mjOBJ_BODY, "payload"
-                )
-            m, _ = self._mj
-            mass = 0.0 if payload is None else payload.mass
-            inertia = 0.0 if payload is None else payload.inertia
-            m.body_mass[self._payload_body] = mass
-            m.body_inertia[self._payload_body] = inertia
+        self._model.set_model(model)
 
     def mass_matrix_and_bias(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """M(q) (3, 3) [kg·m²] and b(q, q̇) (3,) [N·m] of the model the observer runs.
-
-        With the "mujoco" integrator, from one ``mj_forward`` of its ``paper``-mode
-        model (M with the added mass from ``mj_fullM``, b = ``qfrc_bias`` −
-        ``qfrc_passive``); otherwise from the analytic model. Tests hold the two equal.
-        """
-        if self._mj is None:
-            return self.model.mass_matrix_and_bias(q, qd)
-        m, d = self._mj[0], self._terms_data
-        d.qpos[:], d.qvel[:] = q, qd
-        mujoco.mj_forward(m, d)
-        return plant.joint_inertia(m, d), d.qfrc_bias - d.qfrc_passive
+        """M(q) (3, 3) [kg·m²] and b(q, q̇) (3,) [N·m] of the model the observer runs."""
+        return self._model.mass_matrix_and_bias(q, qd)
 
     def reset(self, q_meas0: np.ndarray) -> None:
         """Start at the first reading q_meas0 (3,) [rad], at rest, drive idle, d̂ = 0."""
@@ -592,18 +610,8 @@ class PredictorObserver:
         dt = self.period / self.substeps
         for _ in range(self.substeps):
             mean, tau_a = self.drive.advance(tau_a, command, dt)
-            q, qd = self._step(q, qd, mean + self._d, dt)
+            q, qd = self._model.step(q, qd, mean + self._d)
         return q, qd, tau_a
-
-    def _step(
-        self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        if self._mj is None:
-            return self.model.step_rk4(q, qd, tau, dt)
-        m, d = self._mj
-        d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q, qd, tau
-        mujoco.mj_step(m, d)
-        return d.qpos.copy(), d.qvel.copy()
 
     @property
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
