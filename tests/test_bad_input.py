@@ -193,6 +193,18 @@ CASES: dict[str, Case] = {
         ("[axes] uncertainty = -0.1", "[plant] uncertainty"),
         spec="[axes]\nuncertainty = [-0.1]\n",
     ),
+    "sweep --out an existing file": Case(
+        ("sweep", "{spec}", "--out", "{file}", "--workers", "1"), 2, ("--out", "not a folder")
+    ),
+    "sweep --out read-only": Case(
+        ("sweep", "{spec}", "--out", "{ro}/out", "--workers", "1"), 2, ("--out", "cannot write")
+    ),
+    "reproduce --out a folder": Case(("reproduce", "--out", "{clip}"), 2, ("--out", "is a folder")),
+    "tune --out an existing file": Case(
+        ("tune", str(ROOT / "tasks" / "tune_paper.toml"), "--out", "{file}", "--workers", "1"),
+        2,
+        ("--out", "not a folder"),
+    ),
     "--workers 0": Case(
         ("sweep", "{spec}", "--out", "{out}", "--workers", "0"), 2, ("--workers", ">= 1")
     ),

@@ -219,8 +219,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from hydroarm import reproduction
+    from hydroarm import outputs, reproduction
 
+    outputs.check_file(args.out, "--out")
     with tqdm(desc="reproduce", unit="episode", disable=args.quiet) as bar:
         text = reproduction.generate(
             tasks_dir=Path(args.tasks),
@@ -246,9 +247,10 @@ def _default_workers() -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from hydroarm import sweeps
+    from hydroarm import outputs, sweeps
 
     spec = sweeps.load_spec(args.spec)
+    outputs.check_folder(args.out, "--out")
     if args.fresh:
         moved = sweeps.move_store_aside(args.out)
         if moved:
@@ -287,9 +289,10 @@ def _cmd_sweep_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from hydroarm import tuning
+    from hydroarm import outputs, tuning
 
     spec = tuning.load_spec(args.spec)
+    outputs.check_folder(args.out, "--out")
     with (
         tuning.make_executor(args.executor, args.workers, args.address) as ex,
         tqdm(desc="tune", unit="episode", disable=args.quiet) as bar,
