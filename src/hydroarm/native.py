@@ -8,8 +8,13 @@ into a cache folder keyed by a hash of the source, the compiler command and the 
 version and library path:
 
 * ``$HYDROARM_NATIVE_CACHE`` if set;
-* else ``native/_build/`` next to the source, if writable;
-* else ``$XDG_CACHE_HOME/hydroarm`` (``~/.cache/hydroarm``).
+* else ``native/_build/`` next to the source, in a checkout (not an installed wheel)
+  and if writable;
+* else ``$XDG_CACHE_HOME/hydroarm`` (``~/.cache/hydroarm``): always for an installed
+  wheel, whose package folder in site-packages may be read-only and whose files pip
+  records (a library built there would outlive ``pip uninstall``).
+
+``native/hydro_passive.c`` is package data, so an installed wheel builds the same way.
 
 The library is written to a temporary file and moved into place with :func:`os.replace`,
 so parallel processes building at once do not clash. Where it cannot be built (no
@@ -17,8 +22,9 @@ compiler, no headers, compiler error) :func:`load` returns None and warns once p
 process with the reason, and the plant falls back to the Python callback.
 ``HYDROARM_NATIVE=0`` disables the native callback without a warning.
 
-``python -m hydroarm.native`` builds the library and prints its path (exit status 1 and
-the reason on stderr if it cannot).
+``python -m hydroarm.native`` builds the library and prints its path, and on stderr which
+cache folder it chose and why when that is not the checkout's ``native/_build/`` (exit
+status 1 and the reason on stderr if it cannot build).
 
 The function handed to ``mujoco.set_mjcb_passive`` is a ctypes function pointer: the
 bindings recognise ``ctypes._CFuncPtr`` and install its raw address as ``mjcb_passive``,
@@ -110,23 +116,46 @@ def _build_key(cc: list[str]) -> str:
 
 
 def _writable(folder: Path) -> bool:
+    """Whether a file can be created in ``folder`` (made if missing); tried, not guessed."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
     except OSError:
         return False
-    return os.access(folder, os.W_OK | os.X_OK)
+    return True
+
+
+def installed() -> bool:
+    """Whether this hydroarm is an installed wheel (a ``hydroarm-*.dist-info`` beside it).
+
+    An editable install or a checkout on ``sys.path`` has none next to ``src/hydroarm``.
+    """
+    return any(SOURCE.parents[2].glob("hydroarm-*.dist-info"))
+
+
+def user_cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/hydroarm``, else ``~/.cache/hydroarm``."""
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(xdg) / "hydroarm"
+
+
+def _cache_choice() -> tuple[Path, str | None]:
+    """The cache folder and, unless it is the checkout's ``native/_build``, why it."""
+    env = os.environ.get("HYDROARM_NATIVE_CACHE")
+    if env:
+        return Path(env), "set by $HYDROARM_NATIVE_CACHE"
+    local = SOURCE.parent / "_build"
+    if installed():
+        return user_cache_dir(), f"hydroarm is an installed wheel in {SOURCE.parents[2]}"
+    if _writable(local):
+        return local, None
+    return user_cache_dir(), f"{local} is not writable"
 
 
 def cache_dir() -> Path:
     """The folder the library is built into (see the module docstring for the order)."""
-    env = os.environ.get("HYDROARM_NATIVE_CACHE")
-    if env:
-        return Path(env)
-    local = SOURCE.parent / "_build"
-    if _writable(local):
-        return local
-    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(xdg) / "hydroarm"
+    return _cache_choice()[0]
 
 
 def library_path() -> Path:
@@ -158,8 +187,14 @@ def build(force: bool = False) -> Path:
     target = library_path()
     if target.exists() and not force:
         return target
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:
+        raise NativeUnavailableError(
+            f"cannot write the library into {target.parent} ({exc}); set "
+            "HYDROARM_NATIVE_CACHE to a writable folder"
+        ) from exc
     os.close(fd)
     tmp = Path(tmp_name)
     command = [
@@ -262,7 +297,14 @@ def is_active(model: mujoco.MjModel) -> bool:
 
 
 def main() -> int:
-    """Build the library and print its path; on failure print the reason, return 1."""
+    """Build the library and print its path; on failure print the reason, return 1.
+
+    Where the cache folder is not the checkout's ``native/_build``, says on stderr which
+    folder and why (an installed wheel, an unwritable package folder, the environment).
+    """
+    folder, why = _cache_choice()
+    if why is not None:
+        print(f"hydroarm.native: library cache {folder} ({why})", file=sys.stderr)
     try:
         path = build(force="--force" in sys.argv[1:])
     except NativeUnavailableError as exc:
