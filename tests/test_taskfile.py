@@ -89,7 +89,7 @@ def _changed_everywhere() -> Experiment:
     period = 0.04
     env = EnvConfig(
         task="circle",
-        duration=7.5,
+        duration=7.52,
         elbow="down",
         initial_error=(0.05, -0.1, 0.2),
         seed=7,
