@@ -182,3 +182,21 @@ def test_bad_states_raise_state_error() -> None:
         kinematics.inverse(ARM, "abc")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="elbow"):
         kinematics.inverse(ARM, np.array([0.3, 0.3, 0.3]), elbow="left")  # type: ignore[arg-type]
+
+
+def test_inverse_batch_equals_inverse_row_by_row() -> None:
+    from hydroarm.kinematics import inverse, inverse_batch
+
+    arm = ArmParams.paper()
+    rng = np.random.default_rng(4)
+    q = np.column_stack(
+        [rng.uniform(-3, 3, 40), rng.uniform(0.2, 2.5, 40), rng.uniform(-2.8, -0.2, 40)]
+    )
+    points = np.array([kinematics.forward(arm, qi) for qi in q])
+    for elbow in ("up", "down"):
+        batch = inverse_batch(arm, points, elbow=elbow)
+        rows = np.array([inverse(arm, p, elbow=elbow) for p in points])
+        np.testing.assert_allclose(batch, rows, rtol=0, atol=1e-14)
+    assert inverse_batch(arm, np.zeros((0, 3))).shape == (0, 3)
+    with pytest.raises(WorkspaceError, match="out of reach"):
+        inverse_batch(arm, np.vstack([points[:3], [[5.0, 0.0, 0.0]]]))

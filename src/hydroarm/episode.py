@@ -24,7 +24,8 @@ from dm_control.rl.control import PhysicsError
 
 from hydroarm import kinematics
 from hydroarm._checks import NonFiniteError
-from hydroarm.suite.tracking import EnvConfig, build_environment
+from hydroarm.config import EnvConfig
+from hydroarm.suite.tracking import build_environment
 
 
 class Policy(Protocol):
@@ -267,8 +268,9 @@ def _assemble(
     p = sens[:, 6:9]
     torque = sens[:, 9:12]
     ref = task.reference  # type: ignore[attr-defined]
-    q_des = np.array([ref.sample(min(ti, config.duration))[0] for ti in t]).reshape(-1, 3)
     p_des = np.array([ref.traj.sample(min(ti, config.duration))[0] for ti in t]).reshape(-1, 3)
+    # the joint reference's positions: the same inverse kinematics, all samples at once
+    q_des = kinematics.inverse_batch(ref.arm, p_des, elbow=ref.elbow)
     # (K,) or (K, 3) even when K = 0 (an episode that diverged at once)
     ctl_arr = {
         k: np.array(v, dtype=float).reshape((-1,) if k in ("control_time", "reward") else (-1, 3))

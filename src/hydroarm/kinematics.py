@@ -145,25 +145,41 @@ def inverse(
         WorkspaceError: p is farther than L₂ + L₃ from joint 2 (or closer than
             |L₂ - L₃|).
     """
-    p = vector("p", p, 3)
+    return inverse_batch(arm, vector("p", p, 3)[None, :], elbow=elbow, tol=tol)[0]
+
+
+def inverse_batch(
+    arm: ArmParams, points: np.ndarray, *, elbow: Literal["up", "down"] = "up", tol: float = 1e-9
+) -> np.ndarray:
+    """:func:`inverse` of many points at once: points (N, 3) [m] → joint angles (N, 3) [rad].
+
+    Raises:
+        WorkspaceError: naming the first point out of reach.
+    """
+    P = np.asarray(points, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
+        raise ValueError(f"points must be a finite (N, 3) array, got shape {P.shape}")
     if elbow not in ("up", "down"):
         raise ValueError(f"elbow must be 'up' or 'down', got {elbow!r}")
     L1, L2, L3 = arm.lengths
-    theta1 = float(np.arctan2(p[1], p[0])) if np.hypot(p[0], p[1]) > 0.0 else 0.0
-    a = np.hypot(p[0], p[1]) - L1  # = p_x / cos θ₁ − L₁ of (2.4), defined for any θ₁
-    b = p[2] - arm.d1
-    rho = float(np.hypot(a, b))
+    radial = np.hypot(P[:, 0], P[:, 1])
+    theta1 = np.where(radial > 0.0, np.arctan2(P[:, 1], P[:, 0]), 0.0)
+    a = radial - L1  # = p_x / cos θ₁ − L₁ of (2.4), defined for any θ₁
+    b = P[:, 2] - arm.d1
+    rho = np.hypot(a, b)
     lo, hi = abs(L2 - L3), L2 + L3
-    if not (lo - tol <= rho <= hi + tol):
-        point = ", ".join(f"{v:.4g}" for v in p)
+    bad = np.flatnonzero(~((lo - tol <= rho) & (rho <= hi + tol)))
+    if bad.size:
+        i = int(bad[0])
+        point = ", ".join(f"{v:.4g}" for v in P[i])
         raise WorkspaceError(
-            f"point ({point}) m is out of reach: it is {rho:.4g} m from joint 2, "
+            f"point ({point}) m is out of reach: it is {rho[i]:.4g} m from joint 2, "
             f"the arm reaches from {lo:.4g} to {hi:.4g} m"
         )
-    c3 = float(np.clip((a * a + b * b - L2 * L2 - L3 * L3) / (2.0 * L2 * L3), -1.0, 1.0))
+    c3 = np.clip((a * a + b * b - L2 * L2 - L3 * L3) / (2.0 * L2 * L3), -1.0, 1.0)
     s3 = np.sqrt(1.0 - c3 * c3) * (-1.0 if elbow == "up" else 1.0)
     c = L3 * c3 + L2
     d = L3 * s3
-    theta2 = float(np.arctan2(b * c - a * d, a * c + b * d))
-    theta3 = float(np.arctan2(s3, c3))
-    return np.array([theta1, theta2, theta3])
+    theta2 = np.arctan2(b * c - a * d, a * c + b * d)
+    theta3 = np.arctan2(s3, c3)
+    return np.column_stack([theta1, theta2, theta3])
