@@ -41,7 +41,7 @@ def working_experiment(duration: float, **options: object) -> Experiment:
     """The line in the ideal condition with the settings under which it tracks."""
     period = 0.02
     env = EnvConfig(
-        task="line",
+        trajectory="line",
         duration=duration,
         mode="paper",
         actuator=ActuatorParams(delay=0.001, control_period=period, compensate_efficiency=True),

@@ -113,7 +113,7 @@ def test_unknown_names_raise_parameter_error(args: tuple, kwargs: dict, name: st
 
 def test_disturbed_preset_has_the_papers_values() -> None:
     cfg = EnvConfig.preset("line", "disturbed")
-    assert cfg.task == "line"
+    assert cfg.trajectory == "line"
     assert cfg.mode == "mujoco"
     assert cfg.uncertainty == pytest.approx(0.10)
     assert cfg.payload == pytest.approx(10.0)

@@ -88,7 +88,7 @@ def _changed_everywhere() -> Experiment:
     """An experiment in which every knob differs from its default."""
     period = 0.04
     env = EnvConfig(
-        task="circle",
+        trajectory="circle",
         duration=7.52,
         elbow="down",
         initial_error=(0.05, -0.1, 0.2),
@@ -260,4 +260,4 @@ def test_reachable_variants_are_accepted(tmp_path: Path) -> None:
     exp = taskfile.load(_write(tmp_path, text))
     assert exp.env.elbow == "down"
     assert exp.env.duration == 3.0
-    assert exp.env.trajectory().duration == 3.0
+    assert exp.env.path().duration == 3.0

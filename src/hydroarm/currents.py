@@ -1,6 +1,6 @@
 """Water currents: the constant current and a first-order Gauss–Markov current.
 
-The constant current is :class:`hydroarm.suite.tracking.CurrentConfig` (speed and
+The constant current is :class:`hydroarm.config.CurrentConfig` (speed and
 two angles → one velocity, written once into ``model.opt.wind``). A
 :class:`GaussMarkovCurrent` adds a fluctuation to it: each component of the
 current velocity u (3,) [m/s], base frame, is an Ornstein–Uhlenbeck process

@@ -34,14 +34,14 @@ import numpy as np
 from hydroarm import metrics, outputs, plots, trajectories
 from hydroarm._checks import StateError
 from hydroarm.adaptation import PayloadAdaptation, PayloadEstimator
+from hydroarm.config import EnvConfig, Experiment
 from hydroarm.controllers import MRCController, PIDController
 from hydroarm.drive import DriveModel
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.episode import DivergedError, Episode, run_episode
 from hydroarm.observer import PredictorObserver, SampledGains, bandwidth_gains, table2_gains
 from hydroarm.params import Payload, Water
-from hydroarm.suite.tracking import EnvConfig
-from hydroarm.taskfile import Experiment, dumps
+from hydroarm.taskfile import dumps
 
 CONTROLLERS = ("mrc", "pid")
 
@@ -119,7 +119,7 @@ def predictor_gains(exp: Experiment) -> SampledGains:
     if opt.observer_gains == "table2":
         model = AnalyticModel(env.nominal_arm(), Water())
         q0 = trajectories.initial_joints(
-            env.nominal_arm(), env.trajectory(), (0.0, 0.0, 0.0), elbow=env.elbow
+            env.nominal_arm(), env.path(), (0.0, 0.0, 0.0), elbow=env.elbow
         )
         return table2_gains(
             env.control_period,
@@ -156,7 +156,7 @@ def episode_metrics(env: EnvConfig, ep: Episode) -> dict[str, float]:
 
 def path_points(env: EnvConfig, n: int = 120) -> np.ndarray:
     """(n, 3) points of the desired path [m], for markers in the video."""
-    traj = env.trajectory()
+    traj = env.path()
     return np.array([traj.sample(t)[0] for t in np.linspace(0.0, env.duration, n)])
 
 
@@ -217,8 +217,8 @@ def run(
         outputs.check_file(video, "video", (".mp4",))
     env = exp.env
     nominal = env.nominal_arm()
-    trajectories.validate(nominal, env.trajectory(), elbow=env.elbow)
-    trajectories.initial_joints(nominal, env.trajectory(), env.initial_error, elbow=env.elbow)
+    trajectories.validate(nominal, env.path(), elbow=env.elbow)
+    trajectories.initial_joints(nominal, env.path(), env.initial_error, elbow=env.elbow)
 
     edits: tuple = ()
     if video is not None:
@@ -329,7 +329,7 @@ def _write_outputs(
             arrays[f"{name}_{key}"] = getattr(ep, key)
     np.savez_compressed(staging / "trajectory.npz", **arrays)
     names = " vs ".join(plots.controller_label(n) for n in episodes)
-    title = f"{Path(exp.source).stem or env.task}: {names}"
+    title = f"{Path(exp.source).stem or env.trajectory}: {names}"
     plots.plot_joint_errors(episodes, staging / "joint_errors.png", title=title)
     plots.plot_task_errors(episodes, staging / "task_errors.png", title=title)
     plots.plot_path_3d(episodes, staging / "path_3d.png", title=title)

@@ -19,7 +19,6 @@ import datetime
 import os
 import platform
 import time
-import tomllib
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -28,12 +27,11 @@ import mujoco
 import numpy as np
 
 from hydroarm import experiment, stability, taskfile, trajectories
+from hydroarm.config import CurrentConfig, Experiment, read_toml
 from hydroarm.controllers import MRCController, MRCGains, PIDController, PIDGains
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.episode import DivergedError, run_episode
 from hydroarm.params import ParameterError, Water
-from hydroarm.suite import CurrentConfig
-from hydroarm.taskfile import Experiment
 
 TASK_FILES = ("line_ideal", "line_disturbed", "circle_ideal", "circle_disturbed")
 CUT = experiment.TRANSIENT_CUTOFF
@@ -456,7 +454,7 @@ def _pid_sampling(exp: Experiment) -> list[str]:
     env = exp.env
     model = AnalyticModel(env.nominal_arm(), Water())
     q0 = trajectories.initial_joints(
-        env.nominal_arm(), env.trajectory(), env.initial_error, elbow=env.elbow
+        env.nominal_arm(), env.path(), env.initial_error, elbow=env.elbow
     )
     M = model.mass_matrix(q0)
     lines = []
@@ -479,7 +477,7 @@ def with_gains(exp: Experiment, path: Path) -> Experiment:
 
     Such a file is what ``hydroarm tune`` writes (``best_gains.toml``).
     """
-    doc = tomllib.loads(path.read_text())
+    _, doc = read_toml(path)
     ctrl = doc.get("controller", {})
     return dataclasses.replace(
         exp,
@@ -883,7 +881,7 @@ def _comparison_section(
             "--out docs/tuning/matched_pid`).",
             "",
         ]
-    g = tomllib.loads(tuned.read_text()).get("controller", {}).get("pid", {})
+    g = read_toml(tuned)[1].get("controller", {}).get("pid", {})
     lines += [
         "§4.2 tunes both controllers to be almost equal in the ideal condition, then "
         "compares them disturbed. `hydroarm tune tasks/tune_matched_pid.toml` tuned the "

@@ -33,48 +33,33 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
-import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from hydroarm.actuators import ActuatorParams
+from hydroarm.config import (
+    CurrentConfig,
+    EnvConfig,
+    Experiment,
+    TaskFileError,
+    check_value,
+    dataclass_from,
+    gains_from,
+    read_toml,
+    reject_unknown,
+    subtable,
+)
 from hydroarm.controllers import ControllerOptions, MRCGains, PIDGains
 from hydroarm.currents import GaussMarkovCurrent
 from hydroarm.observer import ObserverGains
 from hydroarm.params import ParameterError
 from hydroarm.sensors import SensorParams
-from hydroarm.suite.tracking import CurrentConfig, EnvConfig
 
-
-class TaskFileError(ParameterError):
-    """A task file that cannot be used; the message names the file, table and key."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Experiment:
-    """A parsed task file.
-
-    Attributes:
-        env: the environment (trajectory, plant, actuator, sensor).
-        mrc: gains of the model-reference backstepping controller.
-        pid: gains of the PID controller.
-        observer: gains of the PD observer (shared by both controllers).
-        options: implementation choices of the controllers.
-        source: the file it came from, if any.
-    """
-
-    env: EnvConfig
-    mrc: MRCGains
-    pid: PIDGains
-    observer: ObserverGains
-    options: ControllerOptions = ControllerOptions()
-    source: str = ""
-
+__all__ = ["Experiment", "TaskFileError", "dumps", "load", "parse", "read_toml"]
 
 _TASK_KEYS = {
-    "trajectory": "task",
+    "trajectory": "trajectory",
     "duration": "duration",
     "elbow": "elbow",
     "initial_error": "initial_error",
@@ -89,92 +74,6 @@ _PLANT_KEYS = {
 }
 
 
-def _check_type(where: str, value: Any, default: Any) -> Any:
-    """``value`` if it has the kind of ``default`` (numbers, strings, 3-lists)."""
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise TaskFileError(f"{where}: must be true or false, got {value!r}")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise TaskFileError(f"{where}: must be an integer, got {value!r}")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise TaskFileError(f"{where}: must be a number, got {value!r}")
-        if not math.isfinite(value):
-            raise TaskFileError(f"{where}: must be finite, got {value!r}")
-        return float(value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise TaskFileError(f"{where}: must be a string, got {value!r}")
-        return value
-    if isinstance(default, tuple):
-        if (
-            not isinstance(value, list)
-            or len(value) != len(default)
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-        ):
-            raise TaskFileError(f"{where}: must be a list of {len(default)} numbers, got {value!r}")
-        bad = [i for i, v in enumerate(value) if not math.isfinite(v)]
-        if bad:
-            raise TaskFileError(
-                f"{where}: must be finite, got {value!r} (element {bad[0]} is {value[bad[0]]!r})"
-            )
-        return tuple(float(v) for v in value)
-    raise TaskFileError(f"{where}: unsupported value {value!r}")  # pragma: no cover
-
-
-def _table(doc: Mapping[str, Any], name: str, where: str, parent: str = "") -> Mapping[str, Any]:
-    """The sub-table ``name`` of ``doc`` (empty if absent); ``parent`` is doc's dotted name."""
-    value = doc.get(name, {})
-    if not isinstance(value, Mapping):
-        dotted = f"{parent}.{name}" if parent else name
-        raise TaskFileError(f"{where}[{dotted}]: must be a table, got {value!r}")
-    return value
-
-
-def _unknown(table: Mapping[str, Any], known: typing.Iterable[str], where: str) -> None:
-    extra = sorted(set(table) - set(known))
-    if extra:
-        raise TaskFileError(
-            f"{where}: unknown key {extra[0]!r}; known keys: {', '.join(sorted(known))}"
-        )
-
-
-def _dataclass(cls: type, table: Mapping[str, Any], where: str) -> Any:
-    defaults = cls()
-    fields = {f.name for f in dataclasses.fields(cls)}
-    _unknown(table, fields, where)
-    values = {k: _check_type(f"{where} {k}", v, getattr(defaults, k)) for k, v in table.items()}
-    try:
-        return cls(**values)
-    except (ParameterError, ValueError, TypeError) as exc:
-        raise TaskFileError(f"{where}: {exc}") from exc
-
-
-def _gains(cls: type, table: Mapping[str, Any], where: str) -> Any:
-    defaults = cls.paper()
-    names = {f.name.lower(): f.name for f in dataclasses.fields(cls)}
-    _unknown({str(k).lower(): v for k, v in table.items()}, names, where)
-    seen: dict[str, str] = {}
-    for k in table:
-        other = seen.setdefault(str(k).lower(), str(k))
-        if other != k:
-            raise TaskFileError(
-                f"{where}: {other} and {k} name the same gain (keys are case-insensitive); "
-                "give it once"
-            )
-    checked = {
-        k: _check_type(f"{where} {k}", v, getattr(defaults, names[str(k).lower()]))
-        for k, v in table.items()
-    }
-    try:
-        return cls.from_mapping(checked)
-    except (ParameterError, ValueError) as exc:
-        raise TaskFileError(f"{where}: {exc}") from exc
-
-
 def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
     """Build an :class:`Experiment` from a parsed TOML document.
 
@@ -182,45 +81,49 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
         TaskFileError: an unknown table or key, a wrong type or a bad value.
     """
     at = f"{source}: " if source else ""
-    _unknown(
+    reject_unknown(
         doc, ("task", "plant", "actuator", "sensor", "controller", "observer"), f"{at}top level"
     )
     base = EnvConfig()
     env_values: dict[str, Any] = {}
     for table_name, keys in (("task", _TASK_KEYS), ("plant", _PLANT_KEYS)):
-        table = _table(doc, table_name, at)
+        table = subtable(doc, table_name, at)
         known = set(keys) | ({"current"} if table_name == "plant" else set())
-        _unknown(table, known, f"{at}[{table_name}]")
+        reject_unknown(table, known, f"{at}[{table_name}]")
         for key, value in table.items():
             if key == "current":
                 continue
             field = keys[key]
-            env_values[field] = _check_type(
+            env_values[field] = check_value(
                 f"{at}[{table_name}] {key}", value, getattr(base, field)
             )
-    plant_table = _table(doc, "plant", at)
-    current_table = dict(_table(plant_table, "current", at, "plant"))
+    plant_table = subtable(doc, "plant", at)
+    current_table = dict(subtable(plant_table, "current", at, "plant"))
     process = None
     if "gauss_markov" in current_table:
-        gm = dict(_table(current_table, "gauss_markov", at, "plant.current"))
+        gm = dict(subtable(current_table, "gauss_markov", at, "plant.current"))
         current_table.pop("gauss_markov")
-        process = _dataclass(GaussMarkovCurrent, gm, f"{at}[plant.current.gauss_markov]")
-    current = _dataclass(CurrentConfig, current_table, f"{at}[plant.current]")
+        process = dataclass_from(GaussMarkovCurrent, gm, f"{at}[plant.current.gauss_markov]")
+    current = dataclass_from(CurrentConfig, current_table, f"{at}[plant.current]")
     if process is not None:
         env_values["current_process"] = process
-    actuator = _dataclass(ActuatorParams, _table(doc, "actuator", at), f"{at}[actuator]")
-    sensor = _dataclass(SensorParams, _table(doc, "sensor", at), f"{at}[sensor]")
-    controller = _table(doc, "controller", at)
+    actuator = dataclass_from(ActuatorParams, subtable(doc, "actuator", at), f"{at}[actuator]")
+    sensor = dataclass_from(SensorParams, subtable(doc, "sensor", at), f"{at}[sensor]")
+    controller = subtable(doc, "controller", at)
     option_keys = {f.name for f in dataclasses.fields(ControllerOptions)}
-    _unknown(controller, {"mrc", "pid"} | option_keys, f"{at}[controller]")
-    options = _dataclass(
+    reject_unknown(controller, {"mrc", "pid"} | option_keys, f"{at}[controller]")
+    options = dataclass_from(
         ControllerOptions,
         {k: v for k, v in controller.items() if k in option_keys},
         f"{at}[controller]",
     )
-    mrc = _gains(MRCGains, _table(controller, "mrc", at, "controller"), f"{at}[controller.mrc]")
-    pid = _gains(PIDGains, _table(controller, "pid", at, "controller"), f"{at}[controller.pid]")
-    observer = _gains(ObserverGains, _table(doc, "observer", at), f"{at}[observer]")
+    mrc = gains_from(
+        MRCGains, subtable(controller, "mrc", at, "controller"), f"{at}[controller.mrc]"
+    )
+    pid = gains_from(
+        PIDGains, subtable(controller, "pid", at, "controller"), f"{at}[controller.pid]"
+    )
+    observer = gains_from(ObserverGains, subtable(doc, "observer", at), f"{at}[observer]")
     _check_ranges(env_values, actuator, at)
     try:
         env = EnvConfig(current=current, actuator=actuator, sensor=sensor, **env_values)
@@ -276,32 +179,6 @@ def load(path: str | Path) -> Experiment:
     """
     _, doc = read_toml(path)
     return parse(doc, source=str(path))
-
-
-def read_toml(
-    path: str | Path, error: type[Exception] = TaskFileError
-) -> tuple[str, dict[str, Any]]:
-    """The text of a TOML file and its parsed document.
-
-    Args:
-        path: the file.
-        error: the exception raised, with a message naming the file, when it cannot
-            be read or is not valid TOML.
-    """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise error(f"{path}: cannot read: {exc.strerror}") from exc
-    except UnicodeDecodeError as exc:
-        raise error(
-            f"{path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
-            f"{exc.start}); TOML files must be UTF-8"
-        ) from exc
-    try:
-        return text, tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise error(f"{path}: not valid TOML: {exc}") from exc
 
 
 def dumps(exp: Experiment) -> str:

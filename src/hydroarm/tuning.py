@@ -59,14 +59,13 @@ import itertools
 import json
 import math
 import os
-import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hydroarm.params import ParameterError
+from hydroarm.config import ConfigError, flatten, number, read_toml, set_dotted
 from hydroarm.sweeps import Executor, make_executor
 
 __all__ = ["make_executor", "orthogonal_array", "load_spec", "tune", "describe"]
@@ -86,7 +85,7 @@ _TUNE_KEYS = (
 )
 
 
-class TuningError(ParameterError):
+class TuningError(ConfigError):
     """A tuning spec that cannot be used; the message names the key."""
 
 
@@ -143,12 +142,6 @@ class TuneSpec:
     match: str | None = None
 
 
-def _num(where: str, v: Any, lo: float = -math.inf) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= lo:
-        raise TuningError(f"{where}: must be a finite number > {lo}, got {v!r}")
-    return float(v)
-
-
 def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
     """Read and check a tuning spec.
 
@@ -156,10 +149,9 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
         TuningError: unreadable, not TOML, or an unknown or bad key (named).
     """
     from hydroarm import taskfile
-    from hydroarm.sweeps.spec import _flatten, _set_key
 
     path = Path(path)
-    _, doc = taskfile.read_toml(path, TuningError)
+    _, doc = read_toml(path, TuningError)
     at = f"{path}: "
     extra = sorted(set(doc) - {"tune", "scenario", "gains"})
     if extra:
@@ -184,16 +176,16 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
             raise TuningError(f"{where}: task (a task file) is required")
         task_path = (path.parent / s["task"]).resolve()
         try:
-            tdoc = tomllib.loads(task_path.read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise TuningError(f"{where}: cannot read task {task_path}: {exc}") from exc
-        for key, value in _flatten(s.get("set", {})):
-            _set_key(tdoc, key, value)
+            _, tdoc = read_toml(task_path, TuningError)
+        except TuningError as exc:
+            raise TuningError(f"{where} task: {exc}") from exc
+        for key, value in flatten(s.get("set", {})):
+            set_dotted(tdoc, key, value, TuningError)
         try:
             taskfile.parse(tdoc)
         except taskfile.TaskFileError as exc:
             raise TuningError(f"{where}: {exc}") from exc
-        weight = _num(f"{where} weight", s.get("weight", 1.0), 0.0)
+        weight = number(f"{where} weight", s.get("weight", 1.0), TuningError, above=0.0)
         scenarios.append(Scenario(tdoc, weight, Path(s["task"]).stem))
     gains_t = doc.get("gains", {})
     ranges: dict[str, tuple[tuple[str, float, float], ...]] = {}
@@ -218,7 +210,10 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
                 where = f"{at}[gains.{c}] {g}[{j}]"
                 if not isinstance(pair, list) or len(pair) != 2:
                     raise TuningError(f"{where}: must be [low, high], got {pair!r}")
-                lo, hi = _num(where, pair[0], 0.0), _num(where, pair[1], 0.0)
+                lo, hi = (
+                    number(where, pair[0], TuningError, above=0.0),
+                    number(where, pair[1], TuningError, above=0.0),
+                )
                 if not lo < hi:
                     raise TuningError(f"{where}: empty range, low ({lo}) must be < high ({hi})")
                 factors.append((f"{g}[{j}]", lo, hi))
@@ -231,7 +226,7 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
         kw["seed"] = seed
     for key in ("penalty", "recombination", "bracket"):
         if key in tune_t:
-            kw[key] = _num(f"{at}[tune] {key}", tune_t[key], 0.0)
+            kw[key] = number(f"{at}[tune] {key}", tune_t[key], TuningError, above=0.0)
     for key in ("popsize", "maxiter"):
         if key in tune_t:
             v = tune_t[key]
@@ -242,7 +237,10 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
         m = tune_t["mutation"]
         if not (isinstance(m, list) and len(m) == 2):
             raise TuningError(f"{at}[tune] mutation: [low, high] in (0, 2), got {m!r}")
-        kw["mutation"] = (_num(f"{at}[tune] mutation", m[0]), _num(f"{at}[tune] mutation", m[1]))
+        kw["mutation"] = (
+            number(f"{at}[tune] mutation", m[0], TuningError),
+            number(f"{at}[tune] mutation", m[1], TuningError),
+        )
     if "metric" in tune_t:
         kw["metric"] = str(tune_t["metric"])
     if "match" in tune_t:

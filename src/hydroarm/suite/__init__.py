@@ -14,16 +14,13 @@ import dataclasses
 
 from dm_control.rl import control
 
+from hydroarm.config import CONDITIONS, TRAJECTORIES, CurrentConfig, EnvConfig
 from hydroarm.params import ParameterError
 from hydroarm.suite.physics import ArmPhysics
-from hydroarm.suite.tracking import (
-    CONDITIONS,
-    TASKS,
-    CurrentConfig,
-    EnvConfig,
-    TrackingTask,
-    build_environment,
-)
+from hydroarm.suite.tracking import TrackingTask, build_environment
+
+#: The trajectories :func:`load` accepts (:data:`hydroarm.config.TRAJECTORIES`).
+TASKS = TRAJECTORIES
 
 __all__ = [
     "CONDITIONS",

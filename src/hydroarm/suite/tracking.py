@@ -23,11 +23,7 @@ saturation; the actuator driver turns them into motor commands (see
 from __future__ import annotations
 
 import collections
-import dataclasses
-import math
-from typing import Literal
 
-import mujoco
 import numpy as np
 from dm_control.mujoco import wrapper
 from dm_control.rl import control
@@ -35,150 +31,11 @@ from dm_control.suite import base
 from dm_env import specs
 
 from hydroarm import plant, trajectories
-from hydroarm.actuators import ActuatorDriver, ActuatorParams, configure_spec
-from hydroarm.currents import GaussMarkovCurrent, current_rng
-from hydroarm.params import ArmParams, ParameterError, Water, current_from_angles, perturb
-from hydroarm.sensors import JointSensor, SensorParams
+from hydroarm.actuators import ActuatorDriver, configure_spec
+from hydroarm.config import EnvConfig
+from hydroarm.currents import current_rng
+from hydroarm.sensors import JointSensor
 from hydroarm.suite.physics import ArmPhysics
-
-TASKS = ("line", "circle")
-CONDITIONS = ("ideal", "disturbed")
-
-
-@dataclasses.dataclass(frozen=True)
-class CurrentConfig:
-    """A constant current: speed [m/s], side-slip and attack angles [deg].
-
-    See :func:`hydroarm.params.current_from_angles` for the convention.
-    """
-
-    speed: float = 0.0
-    sideslip: float = 0.0
-    attack: float = 0.0
-
-    def velocity(self) -> tuple[float, float, float]:
-        """The current velocity (3,) [m/s] in the base frame."""
-        return current_from_angles(
-            self.speed, sideslip=math.radians(self.sideslip), attack=math.radians(self.attack)
-        )
-
-
-@dataclasses.dataclass(frozen=True)
-class EnvConfig:
-    """Everything that defines a tracking environment (not the controller).
-
-    Attributes:
-        task: "line" or "circle" (the paper's, see :mod:`hydroarm.trajectories`).
-        duration: episode length [s]; also the trajectory's duration.
-        elbow: inverse-kinematics branch of the reference.
-        initial_error: desired − actual tool-tip position at t = 0 [m].
-        seed: seed of the one generator for plant uncertainty and sensor noise.
-        mode: plant hydrodynamics mode ("paper", "mujoco", "none").
-        timestep: plant timestep [s].
-        uncertainty: relative parameter uncertainty of the plant only (0.1 = 10 %).
-        payload: payload mass at the tool tip [kg] (0 for none).
-        current: the water current (the mean current if ``current_process`` is set).
-        current_process: a Gauss–Markov fluctuation of the current around ``current``,
-            sampled once per control period (None: the constant current).
-        actuator: actuator characteristics; its control_period is the control period.
-        sensor: joint sensor characteristics.
-        record_every: plant steps between recorded samples (for metrics and plots).
-    """
-
-    task: Literal["line", "circle"] = "line"
-    duration: float = 10.0
-    elbow: Literal["up", "down"] = "up"
-    initial_error: tuple[float, float, float] = trajectories.PAPER_INITIAL_ERROR
-    seed: int = 0
-    mode: plant.Mode = "paper"
-    timestep: float = 0.001
-    uncertainty: float = 0.0
-    payload: float = 0.0
-    current: CurrentConfig = CurrentConfig()
-    actuator: ActuatorParams = ActuatorParams()
-    sensor: SensorParams = SensorParams()
-    record_every: int = 10
-    current_process: GaussMarkovCurrent | None = None
-
-    def __post_init__(self) -> None:
-        if self.task not in TASKS:
-            raise ParameterError(f"task must be one of {TASKS}, got {self.task!r}")
-        if self.mode not in plant.MODES:
-            raise ParameterError(f"mode must be one of {plant.MODES}, got {self.mode!r}")
-        if self.elbow not in ("up", "down"):
-            raise ParameterError(f"elbow must be 'up' or 'down', got {self.elbow!r}")
-        for name in ("duration", "timestep"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ParameterError(f"{name} must be > 0, got {value!r}")
-        if self.payload < 0:
-            raise ParameterError(f"payload must be >= 0 kg, got {self.payload!r}")
-        period = self.actuator.control_period
-        if abs(self.sensor.period - period) > 1e-12:
-            raise ParameterError(
-                f"sensor.period ({self.sensor.period} s) must equal the control period "
-                f"actuator.control_period ({period} s)"
-            )
-        steps = period / self.timestep
-        if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
-            raise ParameterError(
-                f"the control period {period} s must be a whole number of plant "
-                f"timesteps ({self.timestep} s)"
-            )
-        if self.record_every < 1 or round(steps) % self.record_every:
-            raise ParameterError(
-                f"record_every ({self.record_every}) must divide the {round(steps)} plant "
-                "steps of a control period"
-            )
-
-    @classmethod
-    def preset(cls, task: str, condition: str) -> EnvConfig:
-        """The paper's §4.2 settings for ``task`` in the ``condition``.
-
-        ideal: the controller's model equals the plant (mode ``paper``), no
-        uncertainty, no payload, no current, no sensor noise. disturbed: the
-        realistic plant (mode ``mujoco``), 10 % parameter uncertainty, a 10 kg
-        payload, a 0.5 m/s current with side slip and angle of attack 45°, sensor
-        noise N(0.01, 0.01²) rad. Actuator and sensor dynamics are on in both.
-        """
-        if condition not in CONDITIONS:
-            raise ParameterError(f"condition must be one of {CONDITIONS}, got {condition!r}")
-        if condition == "ideal":
-            return cls(task=task, mode="paper", sensor=SensorParams(noise_mean=0.0, noise_std=0.0))
-        return cls(
-            task=task,
-            mode="mujoco",
-            uncertainty=0.1,
-            payload=10.0,
-            current=CurrentConfig(speed=0.5, sideslip=45.0, attack=45.0),
-            sensor=SensorParams(noise_mean=0.01, noise_std=0.01),
-        )
-
-    @property
-    def control_period(self) -> float:
-        """Controller update period [s]."""
-        return self.actuator.control_period
-
-    def trajectory(self) -> trajectories.Trajectory:
-        """The task-space trajectory, scaled to ``duration``."""
-        if self.task == "line":
-            return dataclasses.replace(trajectories.Line.paper(), duration=self.duration)
-        return dataclasses.replace(trajectories.Circle.paper(), duration=self.duration)
-
-    def nominal_arm(self) -> ArmParams:
-        """The arm as the controller knows it: the paper's, no payload."""
-        return ArmParams.paper()
-
-    def plant_arm(self, rng: np.random.Generator) -> ArmParams:
-        """The plant's arm: payload added, parameters perturbed with ``rng``."""
-        arm = ArmParams.paper(payload=self.payload if self.payload > 0 else None)
-        if self.uncertainty > 0:
-            arm = perturb(arm, rel=self.uncertainty, rng=rng)
-        return arm
-
-    def water(self) -> Water:
-        """The plant's water, with the current."""
-        return Water(current=self.current.velocity())
 
 
 class TrackingTask(base.Task):
@@ -286,7 +143,7 @@ def build_environment(
         WorkspaceError: the trajectory or the initial point is out of reach.
     """
     rng = np.random.default_rng(config.seed)
-    traj = config.trajectory()
+    traj = config.path()
     nominal = config.nominal_arm()
     trajectories.validate(nominal, traj, elbow=config.elbow)
     reference = trajectories.JointReference(nominal, traj, elbow=config.elbow)
@@ -308,9 +165,3 @@ def build_environment(
         control_timestep=config.control_period,
     )
     return env, task
-
-
-def check_model_is_hydroarm(model: mujoco.MjModel) -> None:
-    """Raise if ``model`` lacks the hydroarm numeric (built elsewhere)."""
-    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, plant.NUMERIC_NAME) < 0:
-        raise ValueError("not a hydroarm plant model")

@@ -8,14 +8,13 @@ import hashlib
 import json
 import math
 import os
-import tomllib
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hydroarm.params import ParameterError
+from hydroarm.config import ConfigError, flatten, number, read_toml, set_dotted
 
 #: Axis aliases → the task-file keys they set (all keys get the same value).
 ALIASES: dict[str, tuple[str, ...]] = {
@@ -69,7 +68,7 @@ _DRAW_HINT = {
 }
 
 
-class SweepError(ParameterError):
+class SweepError(ConfigError):
     """A sweep spec or output folder that cannot be used; the message names the key."""
 
 
@@ -159,23 +158,6 @@ class EpisodeTask:
 # --- spec parsing ------------------------------------------------------------------
 
 
-def _set_key(doc: dict[str, Any], dotted: str, value: Any) -> None:
-    parts = dotted.split(".")
-    node = doc
-    for part in parts[:-1]:
-        child = node.setdefault(part, {})
-        if not isinstance(child, dict):
-            raise SweepError(f"{dotted}: {part!r} is not a table in the task file")
-        node = child
-    node[parts[-1]] = value
-
-
-def _number(where: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise SweepError(f"{where}: must be a finite number, got {value!r}")
-    return float(value)
-
-
 def _axis(name: str, raw: Any, where: str) -> Axis:
     keys = ALIASES.get(name)
     if keys is None:
@@ -215,7 +197,7 @@ def _axis(name: str, raw: Any, where: str) -> Axis:
             params: dict[str, Any] = {"values": tuple(values)}
         else:
             a, b = needed
-            params = {k: _number(f"{where} {k}", raw[k]) for k in needed}
+            params = {k: number(f"{where} {k}", raw[k], SweepError) for k in needed}
             if dist in ("uniform", "loguniform") and not params[a] < params[b]:
                 raise SweepError(
                     f"{where}: empty range, low ({params[a]}) must be < high ({params[b]})"
@@ -242,7 +224,10 @@ def _axis(name: str, raw: Any, where: str) -> Axis:
         num = raw["num"]
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise SweepError(f"{where}: empty range (num must be an integer >= 1, got {num!r})")
-        start, stop = _number(f"{where} start", raw["start"]), _number(f"{where} stop", raw["stop"])
+        start, stop = (
+            number(f"{where} start", raw["start"], SweepError),
+            number(f"{where} stop", raw["stop"], SweepError),
+        )
         if num > 1 and start == stop:
             raise SweepError(f"{where}: empty range (start = stop = {start} with num = {num})")
         values = [float(v) for v in np.linspace(start, stop, num)]
@@ -280,11 +265,9 @@ def parse_spec(
         raise SweepError(f"{at}[sweep] base: the base task file (a string) is required")
     base_path = (spec_dir / sweep["base"]).resolve()
     try:
-        base_doc = tomllib.loads(base_path.read_text())
-    except OSError as exc:
-        raise SweepError(f"{at}[sweep] base: cannot read {base_path}: {exc.strerror}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError(f"{at}[sweep] base: {base_path} is not valid TOML: {exc}") from exc
+        _, base_doc = read_toml(base_path, SweepError)
+    except SweepError as exc:
+        raise SweepError(f"{at}[sweep] base: {exc}") from exc
     controllers = sweep.get("controllers", list(CONTROLLERS))
     if isinstance(controllers, str):
         controllers = [controllers]
@@ -312,10 +295,10 @@ def parse_spec(
     if not isinstance(overrides, Mapping):
         raise SweepError(f"{at}[set]: must be a table of dotted task-file keys")
     base = copy.deepcopy(base_doc)
-    for key, value in _flatten(overrides):
+    for key, value in flatten(overrides):
         if key == SEED_KEY:
             raise SweepError(f"{at}[set] {key}: {_SEED_OWNED}")
-        _set_key(base, key, value)
+        set_dotted(base, key, value, SweepError)
     try:
         taskfile.parse(base, source=f"{base_path} with [set]")
     except taskfile.TaskFileError as exc:
@@ -347,7 +330,7 @@ def parse_spec(
             checked.add(json.dumps(value))
             trial = copy.deepcopy(base)
             for key in axis.keys:
-                _set_key(trial, key, value)
+                set_dotted(trial, key, value, SweepError)
             try:
                 taskfile.parse(trial)
             except taskfile.TaskFileError as exc:
@@ -365,22 +348,12 @@ def parse_spec(
     )
 
 
-def _flatten(table: Mapping[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
-    for k, v in table.items():
-        if isinstance(v, Mapping):
-            yield from _flatten(v, f"{prefix}{k}.")
-        else:
-            yield f"{prefix}{k}", v
-
-
 def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
     """Read and parse a sweep spec (the base path is relative to the spec's folder).
 
     Raises:
         SweepError: the file is missing, not TOML, or not a valid spec.
     """
-    from hydroarm.taskfile import read_toml
-
     path = Path(path)
     text, doc = read_toml(path, SweepError)
     spec = parse_spec(doc, spec_dir=path.parent, source=str(path))
@@ -429,8 +402,8 @@ def expand(spec: SweepSpec) -> list[EpisodeTask]:
             doc = copy.deepcopy(dict(spec.base))
             for ax in spec.axes:
                 for key in ax.keys:
-                    _set_key(doc, key, params[ax.name])
-            _set_key(doc, "task.seed", seed)
+                    set_dotted(doc, key, params[ax.name], SweepError)
+            set_dotted(doc, "task.seed", seed, SweepError)
             for c in spec.controllers:
                 tasks.append(
                     EpisodeTask(
