@@ -822,6 +822,47 @@ def largest_payload(
     return _boundary(rho, 0.0, upper, tol=1e-3)
 
 
+def plant_inertia_ratio(q0: np.ndarray | None = None) -> np.ndarray:
+    """Diagonal of the ``mujoco``-mode plant's joint inertia over the model's (3,).
+
+    MuJoCo's ellipsoid fluid model gives the links another added mass than the
+    analytic cylinders of the controller's model (``hydroarm.plant``).
+    """
+    import mujoco
+
+    from hydroarm import plant
+
+    arm = ArmParams.paper()
+    q0 = line_start(arm) if q0 is None else np.asarray(q0, dtype=float)
+    m = plant.build_model(arm, Water(), mode="mujoco")
+    d = mujoco.MjData(m)
+    plant.set_state(m, d, q0, np.zeros(3))
+    return np.diag(plant.joint_inertia(m, d)) / np.diag(AnalyticModel(arm, Water()).mass_matrix(q0))
+
+
+def inertia_range(
+    q0: np.ndarray | None = None, settings: LoopSettings | None = None
+) -> tuple[float, float]:
+    """The plant-to-model inertia ratios (lowest, highest) in [0.1, 10] with ρ < 1.
+
+    The plant's joint-space inertia is the controller's scaled by a factor s (its
+    stiffness and damping unchanged): a lighter (s < 1) or heavier (s > 1) arm than
+    the model believes, as MuJoCo's ellipsoid added mass or an uncertain link mass
+    make it. Bisection on s from the nominal 1 down and up.
+    """
+    settings = LoopSettings() if settings is None else settings
+    q0 = line_start() if q0 is None else np.asarray(q0, dtype=float)
+    model = linearise(q0)
+
+    def rho(scale: float) -> float:
+        plant = dataclasses.replace(model, mass=model.mass * scale)
+        return loop_matrix(plant, model, settings).radius
+
+    low = 1.0 - _boundary(lambda x: rho(1.0 - x), 0.0, 0.9, tol=1e-3)
+    high = 1.0 + _boundary(lambda x: rho(1.0 + x), 0.0, 9.0, tol=1e-3)
+    return low, high
+
+
 def largest_latency(
     q0: np.ndarray | None = None,
     settings: LoopSettings | None = None,
@@ -894,6 +935,9 @@ def summary(*, n: int = 50) -> dict[str, Any]:
     out["closed_payload_unknown"] = loop_matrix(loaded, linearise(q0), working).radius
     out["closed_payload_identified"] = loop_matrix(loaded, loaded, working).radius
     out["largest_latency"] = largest_latency(q0, working)
+    out["inertia_range"] = inertia_range(q0, working)
+    ratio = plant_inertia_ratio(q0)
+    out["mujoco_inertia_ratio"] = ratio
     return out
 
 
@@ -949,5 +993,13 @@ def report_rows(data: dict[str, Any] | None = None) -> list[tuple[str, str]]:
     )
     rows.append(
         ("largest sensor latency (controller assumes 1)", f"{d['largest_latency']} samples")
+    )
+    lo, hi = d["inertia_range"]
+    rows.append(("plant / model inertia ratio with ρ < 1", f"{lo:.2f} … {hi:.2f}"))
+    rows.append(
+        (
+            "`mujoco`-mode plant / model inertia (diagonal, line start)",
+            ", ".join(f"{x:.2f}" for x in d["mujoco_inertia_ratio"]),
+        )
     )
     return rows
