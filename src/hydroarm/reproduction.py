@@ -938,6 +938,23 @@ def _held_out_reading(rows: list[tuple[str, dict[str, list[Outcome]]]], stab: di
             bad.append(f"{label} ({n_bad} of {len(per['mrc'])} seeds, worst {_fmt(worst)} m)")
     lo, hi = stab["inertia_range"]
     ratio = ", ".join(f"{x:.2f}" for x in stab["mujoco_inertia_ratio"])
+    pid_note = ""
+    if rows and "matched" in rows[0][1]:
+        ratios, better = [], []
+        for label, per in rows:
+            m = np.mean([o.task_rms_after for o in per["mrc"]])
+            q = np.mean([o.task_rms_after for o in per["matched"]])
+            if m <= limit:
+                ratios.append(q / m)
+            elif q < m:
+                better.append(label)
+        if ratios:
+            pid_note = (
+                f" Where the MRC holds, the matched PID's mean error is {min(ratios):.1f}–"
+                f"{max(ratios):.1f} times the MRC's"
+                + (f"; it is the better of the two in: {', '.join(better)}" if better else "")
+                + "."
+            )
     text = (
         "**Reading.** The MRC stays within the disturbed target "
         f"({limit:g} m) everywhere except: " + "; ".join(bad) + "."
@@ -956,8 +973,7 @@ def _held_out_reading(rows: list[tuple[str, dict[str, list[Outcome]]]], stab: di
         "that bound and the loop rings up to the motor limit; with a payload the ratio "
         "moves towards 1. The payload estimate cannot absorb a *lighter* arm (it is "
         "bounded at ≥ 0 kg). The strong cross-currents act the same way through the "
-        "fluid model's added mass and lift. The matched PID, with no model to be wrong, "
-        "degrades more gently there but is 3–5 times worse elsewhere.",
+        "fluid model's added mass and lift." + pid_note,
         "",
     ]
 
