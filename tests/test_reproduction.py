@@ -60,7 +60,7 @@ def test_lag_stability_table_matches_routh_by_hand() -> None:
     exp = taskfile.load(TASKS / "line_ideal.toml")
     tau = exp.env.actuator.delay
     for gains, unstable in ((exp.mrc, False), (reproduction.MISREAD_MRC, True)):
-        rows = reproduction._lag_roots(reproduction._with(exp, mrc=gains))
+        rows = reproduction._lag_roots(reproduction._with(exp, gains={"mrc": gains}))
         for row, kp, kd in zip(rows, gains.K_P, gains.K_D, strict=True):
             # Routh for tau s^3 + s^2 + kd s + kp: stable iff kd > tau kp
             assert ("unstable" in row) == (not kd > tau * kp)
@@ -136,3 +136,17 @@ def test_tuned_task_file_uses_the_tuning_output() -> None:
     assert tuned.env == paper.env and tuned.observer == paper.observer
     assert tuned.options == paper.options
     assert tuned.mrc != paper.mrc
+
+
+def test_held_out_reading_names_the_rows_that_miss_the_target() -> None:
+    ok, bad = _outcome(task_rms_after=0.03), _outcome(task_rms_after=0.4)
+    rows = [
+        ("payload 0 kg", {"mrc": [ok, bad], "matched": [ok, ok]}),
+        ("payload 5 kg", {"mrc": [ok, ok], "matched": [_outcome(task_rms_after=0.12)] * 2}),
+    ]
+    stab = {"inertia_range": (0.75, 2.3), "mujoco_inertia_ratio": np.array([0.75, 0.83, 0.73])}
+    text = " ".join(reproduction._held_out_reading(rows, stab))
+    assert "payload 0 kg (1 of 2 seeds, worst 0.4 m)" in text
+    assert "payload 5 kg (" not in text
+    assert "between 0.75 and 2.30" in text and "(0.75, 0.83, 0.73)" in text
+    assert "4.0–4.0 times" in text and "better of the two in: payload 0 kg" in text
