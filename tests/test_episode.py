@@ -50,8 +50,7 @@ def working_experiment(duration: float, **options: object) -> Experiment:
     opts = ControllerOptions(compensate_sensor_delay=True, model_actuator_lag=True, **options)
     return Experiment(
         env=env,
-        mrc=MRCGains.paper(),
-        pid=PIDGains.paper(),
+        gains={"mrc": MRCGains.paper(), "pid": PIDGains.paper()},
         observer=ObserverGains.paper(),
         options=opts,
     )

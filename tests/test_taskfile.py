@@ -136,8 +136,10 @@ def _changed_everywhere() -> Experiment:
     )
     return Experiment(
         env=env,
-        mrc=MRCGains(K_P=(1.0, 2.0, 3.0), K_D=(0.5, 0.6, 0.7)),
-        pid=PIDGains(K_P=(10.0, 20.0, 30.0), K_D=(1.0, 2.0, 3.0), K_I=(0.1, 0.2, 0.3)),
+        gains={
+            "mrc": MRCGains(K_P=(1.0, 2.0, 3.0), K_D=(0.5, 0.6, 0.7)),
+            "pid": PIDGains(K_P=(10.0, 20.0, 30.0), K_D=(1.0, 2.0, 3.0), K_I=(0.1, 0.2, 0.3)),
+        },
         observer=ObserverGains(L=(4.0, 5.0, 6.0), L_D=(7.0, 8.0, 9.0)),
         options=options,
         source="changed.toml",
@@ -150,6 +152,9 @@ def _leaves(obj: object, prefix: str = "") -> dict[str, object]:
         value = getattr(obj, f.name)
         if dataclasses.is_dataclass(value):
             out.update(_leaves(value, f"{prefix}{f.name}."))
+        elif isinstance(value, dict):  # Experiment.gains: controller name -> gains
+            for name, gains in value.items():
+                out.update(_leaves(gains, f"{prefix}{f.name}.{name}."))
         else:
             out[f"{prefix}{f.name}"] = value
     return out
@@ -159,8 +164,7 @@ def test_dumps_then_parse_round_trips_every_knob() -> None:
     exp = _changed_everywhere()
     default = Experiment(
         env=EnvConfig(),
-        mrc=MRCGains.paper(),
-        pid=PIDGains.paper(),
+        gains={"mrc": MRCGains.paper(), "pid": PIDGains.paper()},
         observer=ObserverGains.paper(),
     )
     changed, base = _leaves(exp), _leaves(default)

@@ -23,6 +23,8 @@ from tqdm import tqdm
 EXIT_USAGE = 2
 #: Exit status of ``run`` when an episode diverged (the finite part is written).
 EXIT_DIVERGED = 3
+#: ``run --controller`` values that run every registered controller.
+RUN_ALL = ("all", "both")
 #: Exit status after SIGINT (Ctrl-C); SIGTERM and SIGHUP give 128 + their number.
 EXIT_INTERRUPTED = 130
 
@@ -166,10 +168,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from hydroarm import controllers as registry
     from hydroarm import experiment, outputs, taskfile
 
     exp = taskfile.load(args.task)
-    controllers = experiment.CONTROLLERS if args.controller == "both" else (args.controller,)
+    controllers = None if args.controller in RUN_ALL else (args.controller,)
     if args.video is not None and Path(args.video).suffix.lower() != ".mp4":
         raise UsageError(f"--video must name an .mp4 file, got {args.video}")
     # before any simulation: the outputs can be written
@@ -177,10 +180,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.video is not None:
         outputs.check_file(args.video, "--video", (".mp4",))
     env = exp.env
-    periods = int(round(env.duration / env.control_period)) * len(controllers)
+    count = len(registry.names()) if controllers is None else 1
+    periods = int(round(env.duration / env.control_period)) * count
     frames = int(env.duration * 20) if args.video else 0  # 20 frames per simulated second
     with tqdm(
-        total=periods + frames * len(controllers),
+        total=periods + frames * count,
         desc=Path(args.task).stem,
         unit="step",
         disable=args.quiet,
@@ -335,9 +339,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_compare)
 
-    p = sub.add_parser("run", help="run a task file with one or both controllers")
+    from hydroarm import controllers
+
+    p = sub.add_parser("run", help="run a task file with one or every controller")
     p.add_argument("task", help="task file (TOML), e.g. tasks/line_disturbed.toml")
-    p.add_argument("--controller", choices=("mrc", "pid", "both"), default="both")
+    p.add_argument(
+        "--controller",
+        choices=(*controllers.names(), *RUN_ALL),
+        default="both",
+        help="a registered controller, or every one (all; both, as the shipped two are)",
+    )
     p.add_argument("--out", required=True, help="folder for metrics, trajectories, figures")
     p.add_argument("--video", default=None, help="also render an MP4 here (headless)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

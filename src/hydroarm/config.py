@@ -28,7 +28,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from hydroarm import plant, trajectories
+from hydroarm import controllers, plant, trajectories
 from hydroarm.actuators import ActuatorParams
 from hydroarm.controllers import ControllerOptions, MRCGains, PIDGains
 from hydroarm.currents import GaussMarkovCurrent
@@ -393,16 +393,45 @@ class Experiment:
 
     Attributes:
         env: the environment (trajectory, plant, actuator, sensor).
-        mrc: gains of the model-reference backstepping controller.
-        pid: gains of the PID controller.
-        observer: gains of the PD observer (shared by both controllers).
+        gains: controller name → its gains (an instance of the registered entry's
+            gains class, :data:`hydroarm.controllers.CONTROLLERS`); a registered
+            controller left out gets its ``paper()`` gains. Stored in registry order.
+        observer: gains of the PD observer (shared by the controllers).
         options: implementation choices of the controllers.
         source: the file it came from, if any.
     """
 
     env: EnvConfig
-    mrc: MRCGains
-    pid: PIDGains
-    observer: ObserverGains
+    gains: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    observer: ObserverGains = dataclasses.field(default_factory=ObserverGains.paper)
     options: ControllerOptions = ControllerOptions()
     source: str = ""
+
+    def __post_init__(self) -> None:
+        given = dict(self.gains)
+        for name in given:
+            controllers.get(name)
+        full = {}
+        for name, entry in controllers.CONTROLLERS.items():
+            value = given.pop(name, None)
+            value = entry.gains.paper() if value is None else value
+            if not isinstance(value, entry.gains):
+                raise ParameterError(
+                    f"gains of {name!r} must be {entry.gains.__name__}, got {value!r}"
+                )
+            full[name] = value
+        object.__setattr__(self, "gains", full)
+
+    @property
+    def mrc(self) -> MRCGains:
+        """The MRC's gains (``gains[controllers.MRC]``)."""
+        return self.gains[controllers.MRC]
+
+    @property
+    def pid(self) -> PIDGains:
+        """The PID's gains (``gains[controllers.PID]``)."""
+        return self.gains[controllers.PID]
+
+    def with_gains(self, **gains: Any) -> Experiment:
+        """A copy with the gains of the controllers named replaced (``mrc=MRCGains(...)``)."""
+        return dataclasses.replace(self, gains={**self.gains, **gains})

@@ -29,20 +29,29 @@ PID (4.1), on the same estimates:
 
 the integral a running sum q̃_k·period (the integral up to and including this
 sample).
+
+The registry :data:`CONTROLLERS` (name → :class:`ControllerEntry`) is what the rest of
+hydroarm knows of controllers: task files read ``[controller.<name>]`` into the
+entry's gains class, :func:`hydroarm.experiment.make_policy` calls its builder,
+``hydroarm run --controller`` offers its names, sweeps and tuning accept them, and
+the figures take its label and colour. A new controller is one module that defines
+its law and gains and calls :func:`register` (README, "Extending hydroarm").
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
 
+from hydroarm import trajectories
 from hydroarm._checks import vector
-from hydroarm.adaptation import PayloadEstimator
+from hydroarm.adaptation import PayloadAdaptation, PayloadEstimator
+from hydroarm.drive import DriveModel
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.observer import (
     INTEGRATORS,
@@ -52,9 +61,15 @@ from hydroarm.observer import (
     ObserverGains,
     PDObserver,
     PredictorObserver,
+    SampledGains,
+    bandwidth_gains,
     diagonal,
+    table2_gains,
 )
-from hydroarm.params import ParameterError, Payload
+from hydroarm.params import ParameterError, Payload, Water
+
+if TYPE_CHECKING:  # the builders take an experiment; config imports this module
+    from hydroarm.config import Experiment
 
 OBSERVATION_KEYS = ("time", "joint_pos", "q_ref", "qd_ref", "qdd_ref")
 
@@ -189,6 +204,7 @@ class _ObserverController:
         predictor: PredictorObserver | None = None,
         invert_lag: bool = False,
         payload: PayloadEstimator | None = None,
+        predict_law: bool = False,
     ) -> None:
         if observer_init not in OBSERVER_INITS:
             raise ParameterError(
@@ -213,6 +229,7 @@ class _ObserverController:
         self.period = float(period)
         self.predictor = predictor
         self.invert_lag = bool(invert_lag)
+        self.predict_law = bool(predict_law)
         self.payload = payload
         self.observer: PDObserver | PredictorObserver
         if predictor is not None:
@@ -299,10 +316,7 @@ class _ObserverController:
         limit = self.torque_limit
         if self.predictor is not None:
             drive = self.predictor.drive
-            if self.invert_lag:
-                raw = drive.inverse(self.predictor.joint_torque, tau)
-            else:
-                raw = tau / drive.gain
+            raw = self._command(tau)
             # the drive's limit is the driver's (ActuatorParams.command_limit)
             limit = np.minimum(limit, drive.limit)
             self._saturated = np.abs(raw) > limit
@@ -320,6 +334,14 @@ class _ObserverController:
         tau = np.clip(tau, -limit, limit)
         self.observer.predict(tau)
         return tau
+
+    def _command(self, tau: np.ndarray) -> np.ndarray:
+        """The predictor's drive command (3,), not clipped, for the joint torque ``tau``."""
+        assert self.predictor is not None
+        drive = self.predictor.drive
+        if self.invert_lag:
+            return drive.inverse(self.predictor.joint_torque, tau)
+        return tau / drive.gain
 
     @property
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
@@ -373,12 +395,65 @@ class MRCController(_ObserverController):
         """Joint torque command (3,) [N·m] for this sample, clipped to the limit."""
         q_ref, qd_ref, qdd_ref = self._step_in(obs)
         q_hat, qd_hat = self._estimate
-        e, ed = q_ref - q_hat, qd_ref - qd_hat
         M, bias = self._model_terms()
+        tau = self._law(M, bias, q_hat, qd_hat, q_ref, qd_ref, qdd_ref)
+        if self.predict_law and self.predictor is not None:
+            tau = self._law_ahead(tau, M, q_ref, qd_ref, qdd_ref)
+        return self._step_out(tau)
+
+    def _law(
+        self,
+        M: np.ndarray,
+        bias: np.ndarray,
+        q_hat: np.ndarray,
+        qd_hat: np.ndarray,
+        q_ref: np.ndarray,
+        qd_ref: np.ndarray,
+        qdd_ref: np.ndarray,
+    ) -> np.ndarray:
+        e, ed = q_ref - q_hat, qd_ref - qd_hat
         tau = M @ (qdd_ref + self._KP * e + self._KD * ed) + bias
         if self.predictor is not None:
             tau = tau - self.predictor.disturbance
-        return self._step_out(tau)
+        return tau
+
+    def _law_ahead(
+        self,
+        tau_now: np.ndarray,
+        M: np.ndarray,
+        q_ref: np.ndarray,
+        qd_ref: np.ndarray,
+        qdd_ref: np.ndarray,
+    ) -> np.ndarray:
+        """The law's torque for the state one period ahead, where the drive reaches it.
+
+        The command c0 of ``tau_now`` predicts the state at t + T (the observer's
+        model, lag included); the law there, with the reference extrapolated by its
+        own derivatives (q_d + Tq̇_d + T²/2 q̈_d, q̇_d + Tq̈_d), gives τ(c0); the
+        command's own effect on that state is linear, Δq̂ = M⁻¹kΔc·s_q,
+        Δq̂̇ = M⁻¹kΔc·s_v (:attr:`~hydroarm.observer.PredictorObserver.command_sensitivity`),
+        so the law's torque for the command finally sent is τ(c0) + G(c − c0),
+        G = −M(K_P s_q + K_D s_v)M⁻¹k, solved with the drive's inversion for c. The
+        returned torque is the target that :meth:`_step_out` then inverts.
+        """
+        pred = self.predictor
+        assert pred is not None
+        drive, T = pred.drive, self.period
+        c0 = self._command(tau_now)
+        q1, qd1, _ = pred.predict_ahead(np.clip(c0, -self.torque_limit, self.torque_limit))
+        M1, bias1 = pred.mass_matrix_and_bias(q1, qd1)
+        q_ref1 = q_ref + T * qd_ref + 0.5 * T * T * qdd_ref
+        qd_ref1 = qd_ref + T * qdd_ref
+        tau0 = self._law(M1, bias1, q1, qd1, q_ref1, qd_ref1, qdd_ref)
+        s_q, s_v = pred.command_sensitivity
+        G = -M @ np.diag(self._KP * s_q + self._KD * s_v) @ np.linalg.inv(M) * drive.gain
+        # c = inverse(τ), τ = τ0 + G(c − c0), with inverse(τ) = (τ − α τ̂_a)/scale
+        # (or τ/k without inversion): solve for c, return its τ
+        alpha = drive.alpha if self.invert_lag else 0.0
+        scale = drive.gain * (1.0 - alpha)
+        rhs = tau0 - G @ c0 - alpha * pred.joint_torque
+        c = np.linalg.solve(scale * np.eye(3) - G, rhs)
+        return scale * c + alpha * pred.joint_torque
 
 
 class PIDController(_ObserverController):
@@ -476,6 +551,10 @@ class ControllerOptions:
         payload_time_constant: τ_m [s] of the payload estimate, > 0.
         payload_known: the controller's model is told the plant's payload mass (a
             reading of §4.2, measured as a switch).
+        predict_law: the MRC law is evaluated on the state predicted one period
+            ahead, where the lag-inverting drive reaches its torque
+            (:meth:`MRCController._law_ahead`); widens the plant inertia and lag the
+            loop tolerates (``hydroarm.stability``).
     """
 
     structure: Structure = "reference"
@@ -493,6 +572,7 @@ class ControllerOptions:
     payload_adaptation: bool = True
     payload_time_constant: float = 0.3
     payload_known: bool = False
+    predict_law: bool = False
 
     @classmethod
     def paper(cls) -> ControllerOptions:
@@ -538,3 +618,216 @@ class ControllerOptions:
                 f"observer_integrator must be one of {INTEGRATORS}, "
                 f"got {self.observer_integrator!r}"
             )
+
+
+# --- the registry -------------------------------------------------------------------
+
+
+class Policy(Protocol):
+    """What a controller is to the episode runner: a policy on observations."""
+
+    def reset(self, obs: Mapping[str, Any]) -> None:
+        """Start at the first sample."""
+        ...
+
+    def __call__(self, obs: Mapping[str, Any]) -> np.ndarray:
+        """The joint torque command (3,) [N·m] for this sample."""
+        ...
+
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    """A registered controller: what task files, runs, sweeps, tuning and plots need.
+
+    Attributes:
+        name: its name in task files (``[controller.<name>]``), on the command line
+            and in results.
+        gains: its gains class: a frozen dataclass of diagonals (3,) with
+            ``paper()`` (the defaults), ``from_mapping`` and ``as_dict``
+            (:class:`~hydroarm.observer.GainsMixin`); its fields are the task file's
+            keys of ``[controller.<name>]``.
+        build: the builder, experiment → policy (it reads the experiment's gains
+            for this controller with ``exp.gains[name]``).
+        label: the legend label of figures and reports.
+        colour: its matplotlib colour in figures and video panes.
+        tunable: the gains ``hydroarm tune`` varies (default: every field of
+            ``gains``).
+    """
+
+    name: str
+    gains: type
+    build: Callable[[Experiment], Policy]
+    label: str
+    colour: str
+    tunable: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        fields = tuple(f.name for f in dataclasses.fields(self.gains))
+        if not self.tunable:
+            object.__setattr__(self, "tunable", fields)
+        unknown = [g for g in self.tunable if g not in fields]
+        if unknown:
+            raise ParameterError(f"{self.name}: tunable gains {unknown} not in {fields}")
+
+
+#: name → entry, in registration order (the order of figures, reports and task files).
+CONTROLLERS: dict[str, ControllerEntry] = {}
+
+
+def register(
+    name: str,
+    *,
+    gains: type,
+    label: str,
+    colour: str,
+    tunable: tuple[str, ...] = (),
+) -> Callable[[Callable[[Experiment], Policy]], Callable[[Experiment], Policy]]:
+    """A decorator that registers its function as the builder of controller ``name``.
+
+    Args:
+        name: the controller's name (a TOML key: letters, digits, ``_``).
+        gains: its gains class (see :class:`ControllerEntry`).
+        label: legend label.
+        colour: matplotlib colour.
+        tunable: the gains the tuner varies (default: all).
+
+    Raises:
+        ParameterError: the name is taken or not a plain identifier.
+    """
+
+    def decorator(build: Callable[[Experiment], Policy]) -> Callable[[Experiment], Policy]:
+        if not name.isidentifier():
+            raise ParameterError(f"controller name {name!r} must be a plain identifier")
+        if name in CONTROLLERS:
+            raise ParameterError(f"controller {name!r} is already registered")
+        CONTROLLERS[name] = ControllerEntry(name, gains, build, label, colour, tuple(tunable))
+        return build
+
+    return decorator
+
+
+def unregister(name: str) -> None:
+    """Remove controller ``name`` from the registry (tests of added controllers)."""
+    CONTROLLERS.pop(name, None)
+
+
+def get(name: str) -> ControllerEntry:
+    """The entry of controller ``name``.
+
+    Raises:
+        ParameterError: no such controller (the message lists the registered ones).
+    """
+    try:
+        return CONTROLLERS[name]
+    except KeyError:
+        raise ParameterError(
+            f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}"
+        ) from None
+
+
+def names() -> tuple[str, ...]:
+    """The registered controllers' names, in registration order."""
+    return tuple(CONTROLLERS)
+
+
+#: The paper's two controllers (the names the reproduction report compares).
+MRC = "mrc"
+PID = "pid"
+
+
+def controller_model(exp: Experiment) -> AnalyticModel:
+    """The model a controller carries: the nominal arm in still sea water.
+
+    The controller knows neither the plant's uncertainty, payload nor current; with
+    ``payload_known`` it is told the payload mass.
+    """
+    env = exp.env
+    arm = env.nominal_arm()
+    if exp.options.payload_known and env.payload > 0:
+        arm = dataclasses.replace(arm, payload=Payload(env.payload))
+    return AnalyticModel(arm, Water())
+
+
+def observer_options(exp: Experiment, model: AnalyticModel) -> dict[str, Any]:
+    """The keyword options of :class:`_ObserverController` for the experiment.
+
+    The torque limit, period and observer settings, and with ``observer =
+    "predictor"`` the predictor (its gains, drive model and Smith delay), the lag
+    inversion and the payload estimator.
+    """
+    env, opt = exp.env, exp.options
+    delay = (
+        env.sensor.delay_samples
+        if opt.compensate_sensor_delay and env.sensor.response_model == "delay"
+        else 0
+    )
+    common: dict[str, Any] = dict(
+        # the largest joint torque the driver can command before the motor saturates
+        torque_limit=env.actuator.command_limit,
+        period=env.control_period,
+        substeps=opt.substeps,
+        structure=opt.structure,
+        observer_init=opt.observer_init,
+        observer_integrator=opt.observer_integrator,
+        actuator_lag=env.actuator.delay
+        if opt.model_actuator_lag and env.actuator.delay_model == "lag"
+        else 0.0,
+        measurement_delay=delay,
+    )
+    if opt.observer == "predictor":
+        common["predictor"] = PredictorObserver(
+            model,
+            predictor_gains(exp),
+            DriveModel.of(env.actuator, model_lag=opt.model_actuator_lag),
+            substeps=opt.substeps,
+            measurement_delay=delay,
+            integrator=opt.observer_integrator,
+        )
+        common["invert_lag"] = opt.invert_actuator_lag
+        common["predict_law"] = opt.predict_law
+        if opt.payload_adaptation:
+            common["payload"] = PayloadEstimator(
+                model.arm,
+                PayloadAdaptation(time_constant=opt.payload_time_constant),
+                period=env.control_period,
+            )
+    return common
+
+
+def predictor_gains(exp: Experiment) -> SampledGains:
+    """The predictor observer's correction gains for the experiment's options."""
+    env, opt = exp.env, exp.options
+    if opt.observer_gains == "table2":
+        model = AnalyticModel(env.nominal_arm(), Water())
+        q0 = trajectories.initial_joints(
+            env.nominal_arm(), env.path(), (0.0, 0.0, 0.0), elbow=env.elbow
+        )
+        return table2_gains(
+            env.control_period,
+            exp.observer,
+            model.mass_matrix(q0),
+            disturbance=opt.disturbance_estimate,
+        )
+    return bandwidth_gains(
+        env.control_period, opt.observer_bandwidth, disturbance=opt.disturbance_estimate
+    )
+
+
+@register(MRC, gains=MRCGains, label="MRC (proposed)", colour="tab:blue")
+def build_mrc(exp: Experiment) -> MRCController:
+    """The MRC (3.2) with the experiment's gains, observer and options."""
+    model = controller_model(exp)
+    return MRCController(model, exp.gains[MRC], exp.observer, **observer_options(exp, model))
+
+
+@register(PID, gains=PIDGains, label="PID", colour="tab:red", tunable=("K_P", "K_I", "K_D"))
+def build_pid(exp: Experiment) -> PIDController:
+    """The PID (4.1) with the experiment's gains, observer and options."""
+    model = controller_model(exp)
+    return PIDController(
+        exp.gains[PID],
+        exp.observer,
+        model,
+        anti_windup=exp.options.pid_anti_windup,
+        **observer_options(exp, model),
+    )

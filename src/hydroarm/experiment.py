@@ -3,7 +3,7 @@
 ``run(exp, controllers=..., out=DIR)`` writes
 
 * ``metrics.json`` — per controller, the metrics of :mod:`hydroarm.metrics`;
-* ``trajectory.npz`` — per controller (key prefix ``mrc_`` / ``pid_``): time, desired,
+* ``trajectory.npz`` — per controller (key prefix ``<controller>_``, e.g. ``mrc_``): time, desired,
   actual and estimated joints, desired and actual task-space positions, commanded
   and applied torques;
 * ``joint_errors.png``, ``task_errors.png``, ``path_3d.png``, ``torques.png`` — the
@@ -31,19 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
+from hydroarm import controllers as registry
 from hydroarm import metrics, outputs, plots, trajectories
 from hydroarm._checks import StateError
-from hydroarm.adaptation import PayloadAdaptation, PayloadEstimator
 from hydroarm.config import EnvConfig, Experiment
-from hydroarm.controllers import MRCController, PIDController
-from hydroarm.drive import DriveModel
-from hydroarm.dynamics import AnalyticModel
+from hydroarm.controllers import Policy
 from hydroarm.episode import DivergedError, Episode, run_episode
-from hydroarm.observer import PredictorObserver, SampledGains, bandwidth_gains, table2_gains
-from hydroarm.params import Payload, Water
 from hydroarm.taskfile import dumps
-
-CONTROLLERS = ("mrc", "pid")
 
 #: Transient cut-off of the "after the initial transient" metrics [s].
 TRANSIENT_CUTOFF = 2.0
@@ -58,78 +52,18 @@ def transient_cutoff(env: EnvConfig) -> float:
     return min(TRANSIENT_CUTOFF, 0.5 * env.duration)
 
 
-def make_policy(exp: Experiment, name: str) -> MRCController | PIDController:
-    """The controller ``name`` ("mrc" or "pid") with the experiment's gains.
+def make_policy(exp: Experiment, name: str) -> Policy:
+    """The controller ``name`` built by its registry entry with the experiment's settings.
 
-    Its internal model is the nominal arm (the paper's, no payload unless
-    ``payload_known``) in still sea water: the controller knows neither the plant's
-    uncertainty, payload nor current.
+    See :data:`hydroarm.controllers.CONTROLLERS`; the shipped builders give their
+    controllers the nominal arm (the paper's, no payload unless ``payload_known``) in
+    still sea water: the controller knows neither the plant's uncertainty, payload
+    nor current.
+
+    Raises:
+        ParameterError: no controller of that name is registered.
     """
-    env, opt = exp.env, exp.options
-    arm = env.nominal_arm()
-    if opt.payload_known and env.payload > 0:
-        arm = dataclasses.replace(arm, payload=Payload(env.payload))
-    model = AnalyticModel(arm, Water())
-    delay = (
-        env.sensor.delay_samples
-        if opt.compensate_sensor_delay and env.sensor.response_model == "delay"
-        else 0
-    )
-    common: dict = dict(
-        # the largest joint torque the driver can command before the motor saturates
-        torque_limit=env.actuator.command_limit,
-        period=env.control_period,
-        substeps=opt.substeps,
-        structure=opt.structure,
-        observer_init=opt.observer_init,
-        observer_integrator=opt.observer_integrator,
-        actuator_lag=env.actuator.delay
-        if opt.model_actuator_lag and env.actuator.delay_model == "lag"
-        else 0.0,
-        measurement_delay=delay,
-    )
-    if opt.observer == "predictor":
-        common["predictor"] = PredictorObserver(
-            model,
-            predictor_gains(exp),
-            DriveModel.of(env.actuator, model_lag=opt.model_actuator_lag),
-            substeps=opt.substeps,
-            measurement_delay=delay,
-            integrator=opt.observer_integrator,
-        )
-        common["invert_lag"] = opt.invert_actuator_lag
-        if opt.payload_adaptation:
-            common["payload"] = PayloadEstimator(
-                arm,
-                PayloadAdaptation(time_constant=opt.payload_time_constant),
-                period=env.control_period,
-            )
-    if name == "mrc":
-        return MRCController(model, exp.mrc, exp.observer, **common)
-    if name == "pid":
-        return PIDController(
-            exp.pid, exp.observer, model, anti_windup=opt.pid_anti_windup, **common
-        )
-    raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
-
-
-def predictor_gains(exp: Experiment) -> SampledGains:
-    """The predictor observer's correction gains for the experiment's options."""
-    env, opt = exp.env, exp.options
-    if opt.observer_gains == "table2":
-        model = AnalyticModel(env.nominal_arm(), Water())
-        q0 = trajectories.initial_joints(
-            env.nominal_arm(), env.path(), (0.0, 0.0, 0.0), elbow=env.elbow
-        )
-        return table2_gains(
-            env.control_period,
-            exp.observer,
-            model.mass_matrix(q0),
-            disturbance=opt.disturbance_estimate,
-        )
-    return bandwidth_gains(
-        env.control_period, opt.observer_bandwidth, disturbance=opt.disturbance_estimate
-    )
+    return registry.get(name).build(exp)
 
 
 def episode_metrics(env: EnvConfig, ep: Episode) -> dict[str, float]:
@@ -184,7 +118,7 @@ class RunDiverged(DivergedError):
 def run(
     exp: Experiment,
     *,
-    controllers: Sequence[str] = CONTROLLERS,
+    controllers: Sequence[str] | None = None,
     out: str | os.PathLike[str] | None = None,
     video: str | os.PathLike[str] | None = None,
     progress: Callable[[int], None] | None = None,
@@ -193,7 +127,8 @@ def run(
 
     Args:
         exp: the parsed task file.
-        controllers: names among :data:`CONTROLLERS`.
+        controllers: names of registered controllers (default: every one,
+            :func:`hydroarm.controllers.names`).
         out: folder for metrics, trajectories and figures (None: write nothing).
         video: MP4 path for a headless video (None: no video).
         progress: called with 1 per control period (and per video frame).
@@ -208,9 +143,9 @@ def run(
         RunDiverged: an episode diverged (after the outputs of every episode, the
             finite part of the diverged one, were written).
     """
-    unknown = [c for c in controllers if c not in CONTROLLERS]
-    if unknown:
-        raise ValueError(f"unknown controller(s) {unknown}; choose from {CONTROLLERS}")
+    controllers = registry.names() if controllers is None else tuple(controllers)
+    for name in controllers:
+        registry.get(name)
     if out is not None:
         outputs.check_folder(out, "out")
     if video is not None:

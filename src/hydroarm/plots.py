@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from hydroarm import controllers  # noqa: E402
 from hydroarm.compare import Comparison  # noqa: E402
 from hydroarm.outputs import atomic_path  # noqa: E402
 
@@ -55,21 +56,25 @@ def plot_comparison(comp: Comparison, path: str | os.PathLike[str]) -> None:
 
 # --- closed-loop figures (the paper's Figs 3-11) ----------------------------------------
 
-_CTRL_STYLE = {"mrc": ("tab:blue", "MRC (proposed)"), "pid": ("tab:red", "PID")}
 
+def controller_style(name: str) -> tuple[str, str]:
+    """(matplotlib colour, legend label) of controller ``name``, from its registry entry.
 
-def _style(name: str) -> tuple[str, str]:
-    return _CTRL_STYLE.get(name, ("tab:gray", name))
+    A name that is not registered (e.g. "matched" in the reproduction report) is
+    drawn in grey under its own name.
+    """
+    entry = controllers.CONTROLLERS.get(name)
+    return ("tab:gray", name) if entry is None else (entry.colour, entry.label)
 
 
 def controller_label(name: str) -> str:
-    """The legend label of controller ``name`` ("mrc", "pid")."""
-    return _style(name)[1]
+    """The legend label of controller ``name``."""
+    return controller_style(name)[1]
 
 
 def controller_rgb(name: str) -> tuple[int, int, int]:
     """The figures' colour of controller ``name`` as 8-bit RGB (for video panes)."""
-    r, g, b = matplotlib.colors.to_rgb(_style(name)[0])
+    r, g, b = matplotlib.colors.to_rgb(controller_style(name)[0])
     return (round(255 * r), round(255 * g), round(255 * b))
 
 
@@ -77,7 +82,7 @@ def plot_joint_errors(episodes: dict, path: str | os.PathLike[str], *, title: st
     """Joint tracking errors q_d − q and observer errors q − q̂ (Figs 3, 6, 9)."""
     fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
     for name, ep in episodes.items():
-        colour, label = _style(name)
+        colour, label = controller_style(name)
         err = ep.q_des - ep.q
         obs = ep.q_true_control - ep.q_hat
         for j in range(3):
@@ -101,7 +106,7 @@ def plot_task_errors(episodes: dict, path: str | os.PathLike[str], *, title: str
     """Task-space errors p_d − p in x, y, z (Figs 4, 7, 10)."""
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     for name, ep in episodes.items():
-        colour, label = _style(name)
+        colour, label = controller_style(name)
         err = ep.p_des - ep.p
         for j, axis in enumerate("xyz"):
             axes[j].plot(ep.time, err[:, j], color=colour, label=label)
@@ -122,7 +127,7 @@ def plot_path_3d(episodes: dict, path: str | os.PathLike[str], *, title: str) ->
     first = next(iter(episodes.values()))
     ax.plot(*first.p_des.T, "k--", lw=2, label="desired")
     for name, ep in episodes.items():
-        colour, label = _style(name)
+        colour, label = controller_style(name)
         ax.plot(*ep.p.T, color=colour, label=label)
         ax.scatter(*ep.p[0], color=colour, marker="o", s=20)
     ax.set_xlabel("x [m]")
@@ -139,7 +144,7 @@ def plot_torques(
     """Motor torque commands (with the saturation limit) and applied joint torques."""
     fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
     for name, ep in episodes.items():
-        colour, label = _style(name)
+        colour, label = controller_style(name)
         for j in range(3):
             axes[j, 0].plot(ep.time, ep.motor[:, j], color=colour, label=label)
             axes[j, 1].plot(ep.time, ep.torque[:, j], color=colour, label=label)

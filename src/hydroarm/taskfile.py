@@ -21,6 +21,9 @@ A task file names every knob of a run. Its tables and keys (units in brackets):
                   substeps, pid_anti_windup, observer_init, observer_integrator
                   (see hydroarm.controllers.ControllerOptions; defaults: the working
                   design, ControllerOptions.paper() the paper's literal reading)
+    [controller.<name>]  the gains of each registered controller
+                  (hydroarm.controllers.CONTROLLERS; the keys are the fields of its
+                  gains class), shipped:
     [controller.mrc]  K_P, K_D: diagonals of the backstepping law (3.2)
     [controller.pid]  K_P, K_I, K_D: diagonals of the PID law (4.1)
     [observer]    L, L_D: diagonals of the PD observer (3.2)
@@ -50,7 +53,7 @@ from hydroarm.config import (
     reject_unknown,
     subtable,
 )
-from hydroarm.controllers import ControllerOptions, MRCGains, PIDGains
+from hydroarm.controllers import CONTROLLERS, ControllerOptions
 from hydroarm.currents import GaussMarkovCurrent
 from hydroarm.observer import ObserverGains
 from hydroarm.params import ParameterError
@@ -111,18 +114,18 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
     sensor = dataclass_from(SensorParams, subtable(doc, "sensor", at), f"{at}[sensor]")
     controller = subtable(doc, "controller", at)
     option_keys = {f.name for f in dataclasses.fields(ControllerOptions)}
-    reject_unknown(controller, {"mrc", "pid"} | option_keys, f"{at}[controller]")
+    reject_unknown(controller, set(CONTROLLERS) | option_keys, f"{at}[controller]")
     options = dataclass_from(
         ControllerOptions,
         {k: v for k, v in controller.items() if k in option_keys},
         f"{at}[controller]",
     )
-    mrc = gains_from(
-        MRCGains, subtable(controller, "mrc", at, "controller"), f"{at}[controller.mrc]"
-    )
-    pid = gains_from(
-        PIDGains, subtable(controller, "pid", at, "controller"), f"{at}[controller.pid]"
-    )
+    gains = {
+        name: gains_from(
+            entry.gains, subtable(controller, name, at, "controller"), f"{at}[controller.{name}]"
+        )
+        for name, entry in CONTROLLERS.items()
+    }
     observer = gains_from(ObserverGains, subtable(doc, "observer", at), f"{at}[observer]")
     _check_ranges(env_values, actuator, at)
     try:
@@ -135,7 +138,7 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
                 if message.startswith(f"{field} "):
                     message = f"[{table}] {key}{message[len(field) :]}"
         raise TaskFileError(f"{at}{message}") from exc
-    return Experiment(env=env, mrc=mrc, pid=pid, observer=observer, options=options, source=source)
+    return Experiment(env=env, gains=gains, observer=observer, options=options, source=source)
 
 
 #: Task seeds are 32-bit unsigned integers (numpy's legacy ``RandomState``).
@@ -205,8 +208,7 @@ def dumps(exp: Experiment) -> str:
         ("actuator", env.actuator),
         ("sensor", env.sensor),
         ("controller", exp.options),
-        ("controller.mrc", exp.mrc),
-        ("controller.pid", exp.pid),
+        *((f"controller.{name}", gains) for name, gains in exp.gains.items()),
         ("observer", exp.observer),
     ):
         lines += ["", f"[{title}]"]

@@ -26,7 +26,7 @@ other controller's metric with its task-file gains on scenario s.
 Spec (``tasks/tune_*.toml``)::
 
     [tune]
-    controllers = ["mrc", "pid"]
+    controllers = [...]    # registered controllers (default: every one)
     seed = 1
     metric = "task_ise"
     penalty = 1000.0
@@ -35,18 +35,18 @@ Spec (``tasks/tune_*.toml``)::
     maxiter = 6            # DE generations
     mutation = [0.5, 1.0]
     recombination = 0.7
-    match = "mrc"          # optional: match this controller's metric instead
+    match = "<name>"       # optional: match this controller's metric instead
 
     [[scenario]]
     task = "line_ideal.toml"   # relative to the spec
     weight = 1.0
     set = { "task.duration" = 10.0 }   # optional overrides
 
-    [gains.mrc]            # [low, high] per gain, for every joint, or 3 pairs
+    [gains.<name>]         # [low, high] per tunable gain, for every joint, or 3 pairs
     K_P = [1.0, 100.0]
     K_D = [0.1, 30.0]
 
-Outputs in ``--out``: ``best_gains.toml`` (``[controller.mrc]`` … tables that a
+Outputs in ``--out``: ``best_gains.toml`` (``[controller.<name>]`` tables that a
 task file accepts), ``tuning.json`` (arrays, main effects, brackets, history)
 and ``convergence_<controller>.png``.
 """
@@ -65,12 +65,18 @@ from typing import Any
 
 import numpy as np
 
+from hydroarm import controllers
 from hydroarm.config import ConfigError, flatten, number, read_toml, set_dotted
 from hydroarm.sweeps import Executor, make_executor
 
-__all__ = ["make_executor", "orthogonal_array", "load_spec", "tune", "describe"]
+__all__ = ["describe", "gain_names", "load_spec", "make_executor", "orthogonal_array", "tune"]
 
-GAIN_NAMES = {"mrc": ("K_P", "K_D"), "pid": ("K_P", "K_I", "K_D")}
+
+def gain_names() -> dict[str, tuple[str, ...]]:
+    """Controller name → the gains the tuner varies (the registry's ``tunable``)."""
+    return {name: entry.tunable for name, entry in controllers.CONTROLLERS.items()}
+
+
 _TUNE_KEYS = (
     "controllers",
     "seed",
@@ -160,9 +166,12 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
     extra = sorted(set(tune_t) - set(_TUNE_KEYS))
     if extra:
         raise TuningError(f"{at}[tune]: unknown key {extra[0]!r}; known: {', '.join(_TUNE_KEYS)}")
-    controllers = tune_t.get("controllers", ["mrc", "pid"])
-    if not controllers or any(c not in GAIN_NAMES for c in controllers):
-        raise TuningError(f"{at}[tune] controllers: names among mrc, pid, got {controllers!r}")
+    tunable = gain_names()
+    names = tune_t.get("controllers", list(tunable))
+    if not names or any(c not in tunable for c in names):
+        raise TuningError(
+            f"{at}[tune] controllers: names among {', '.join(tunable)}, got {names!r}"
+        )
     scen_list = doc.get("scenario", [])
     if not isinstance(scen_list, list) or not scen_list:
         raise TuningError(f"{at}at least one [[scenario]] (task, weight) is needed")
@@ -189,17 +198,17 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
         scenarios.append(Scenario(tdoc, weight, Path(s["task"]).stem))
     gains_t = doc.get("gains", {})
     ranges: dict[str, tuple[tuple[str, float, float], ...]] = {}
-    for c in controllers:
+    for c in names:
         table = gains_t.get(c)
         if not isinstance(table, Mapping):
-            raise TuningError(f"{at}[gains.{c}]: ranges of {', '.join(GAIN_NAMES[c])} needed")
-        extra = sorted(set(table) - set(GAIN_NAMES[c]))
+            raise TuningError(f"{at}[gains.{c}]: ranges of {', '.join(tunable[c])} needed")
+        extra = sorted(set(table) - set(tunable[c]))
         if extra:
             raise TuningError(
-                f"{at}[gains.{c}]: unknown gain {extra[0]!r}; known: {', '.join(GAIN_NAMES[c])}"
+                f"{at}[gains.{c}]: unknown gain {extra[0]!r}; known: {', '.join(tunable[c])}"
             )
         factors = []
-        for g in GAIN_NAMES[c]:
+        for g in tunable[c]:
             if g not in table:
                 raise TuningError(f"{at}[gains.{c}] {g}: range [low, high] needed")
             raw = table[g]
@@ -245,20 +254,20 @@ def load_spec(path: str | os.PathLike[str]) -> TuneSpec:
         kw["metric"] = str(tune_t["metric"])
     if "match" in tune_t:
         match = tune_t["match"]
-        if match not in GAIN_NAMES or match in controllers:
+        if match not in tunable or match in names:
             raise TuningError(
                 f"{at}[tune] match: a controller not being tuned, among "
-                f"{', '.join(c for c in GAIN_NAMES if c not in controllers)}; got {match!r}"
+                f"{', '.join(c for c in tunable if c not in names)}; got {match!r}"
             )
         kw["match"] = match
-    return TuneSpec(tuple(controllers), tuple(scenarios), ranges, **kw)
+    return TuneSpec(tuple(names), tuple(scenarios), ranges, **kw)
 
 
 class Objective:
     """J(x) for one controller: x = log10 of its gains (picklable for the workers).
 
     Args:
-        controller: "mrc" or "pid".
+        controller: a registered controller's name.
         names: factor names, "K_P[0]" …, in the order of x.
         scenarios: weighted scenarios.
         metric: the metric summed.
@@ -444,7 +453,7 @@ def tune_controller(
 
 
 def gains_toml(results: Sequence[TuneResult], spec: TuneSpec) -> str:
-    """The best gains as task-file tables (``[controller.mrc]``, ``[controller.pid]``)."""
+    """The best gains as task-file tables (``[controller.<name>]``)."""
     lines = [
         "# hydroarm tune: best gains (Taguchi + differential evolution on "
         f"{spec.metric}, scenarios {', '.join(s.name for s in spec.scenarios)}, seed {spec.seed})",
@@ -490,7 +499,7 @@ def plot_convergence(r: TuneResult, spec: TuneSpec, path: Path) -> None:
             r.history,
             "-o",
             ms=4,
-            color=plots._style(r.controller)[0],
+            color=plots.controller_style(r.controller)[0],
             label="GA: best per generation",
         )
     ax.axhline(r.best_objective, color="k", lw=0.6, ls="--", label=f"best {r.best_objective:.4g}")

@@ -5,7 +5,7 @@ controllers::
 
     [sweep]
     base = "line_disturbed.toml"   # task file, relative to the spec
-    controllers = ["mrc", "pid"]   # default: both
+    controllers = [...]            # registered controllers (default: every one)
     replicates = 3                 # seeds per grid point (default 1)
     seed = 1                       # the spec seed every episode seed derives from
     metrics = ["task_ise"]         # shown by sweep-report (default: a standard set)
@@ -64,7 +64,6 @@ from hydroarm.sweeps.report import (
 )
 from hydroarm.sweeps.spec import (
     ALIASES,
-    CONTROLLERS,
     DEFAULT_METRICS,
     DISTRIBUTIONS,
     STATUSES,
@@ -93,7 +92,6 @@ from hydroarm.sweeps.store import (
 __all__ = [
     "ALIASES",
     "Axis",
-    "CONTROLLERS",
     "CSV_NAME",
     "DEFAULT_METRICS",
     "DISTRIBUTIONS",

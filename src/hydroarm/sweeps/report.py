@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import os
 from collections.abc import Callable, Mapping, Sequence
@@ -12,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from hydroarm.controllers import names as controller_names
 from hydroarm.sweeps.spec import DEFAULT_METRICS, STATUSES, SweepError
 from hydroarm.sweeps.store import open_store
 
@@ -151,7 +153,8 @@ def write_report(
 
     Writes ``report.txt`` and, in ``plots_dir`` (default ``out/plots``), one figure
     per axis (mean ± 95 % CI of each metric against the axis, per controller) and
-    ``mrc_vs_pid.png`` (paired episodes: the same seed and axis values).
+    for each pair of registered controllers in the sweep ``<a>_vs_<b>.png`` (paired
+    episodes: the same seed and axis values; e.g. ``mrc_vs_pid.png``).
 
     Raises:
         SweepError: no store, or a metric no episode has.
@@ -217,7 +220,7 @@ def _report_plots(
                 )
                 y = np.array([r.summary.mean for r in pts])
                 err = np.array([r.summary.half_width for r in pts])
-                colour, label = plots._style(c)
+                colour, label = plots.controller_style(c)
                 ax.errorbar(
                     x, y, yerr=np.nan_to_num(err), color=colour, label=label, marker="o", capsize=3
                 )
@@ -234,33 +237,46 @@ def _report_plots(
         path = pdir / f"axis_{name.replace('.', '_')}.png"
         plots.save(fig, path)
         written.append(path)
-    controllers = {r["controller"] for r in rows}
-    if {"mrc", "pid"} <= controllers:
-        pairs: dict[tuple, dict[str, Mapping[str, Any]]] = {}
-        for r in rows:
-            if r["status"] == "ok":
-                k = (r["replicate"], json.dumps(r["params"], sort_keys=True))
-                pairs.setdefault(k, {})[r["controller"]] = r
-        both = [p for p in pairs.values() if {"mrc", "pid"} <= set(p)]
-        fig, axs = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 4), squeeze=False)
-        for m_i, metric in enumerate(metrics):
-            ax = axs[0, m_i]
-            x = np.array([p["pid"]["metrics"].get(metric, np.nan) for p in both])
-            y = np.array([p["mrc"]["metrics"].get(metric, np.nan) for p in both])
-            ax.scatter(x, y, s=12, alpha=0.7)
-            finite = np.isfinite(x) & np.isfinite(y)
-            if finite.any():
-                lo = min(x[finite].min(), y[finite].min())
-                hi = max(x[finite].max(), y[finite].max())
-                ax.plot([lo, hi], [lo, hi], "k--", lw=0.8, label="equal")
-                better = int(np.sum(y[finite] < x[finite]))
-                ax.set_title(f"MRC lower in {better}/{int(finite.sum())}", fontsize=9)
-            unit = UNITS.get(metric, "")
-            ax.set_xlabel(f"PID {metric} [{unit}]")
-            ax.set_ylabel(f"MRC {metric} [{unit}]")
-            ax.grid(alpha=0.3)
-        fig.suptitle("MRC against PID, paired episodes (same seed and axis values)")
-        path = pdir / "mrc_vs_pid.png"
-        plots.save(fig, path)
-        written.append(path)
+    present = {r["controller"] for r in rows}
+    ordered = [c for c in controller_names() if c in present]
+    for a, b in itertools.combinations(ordered, 2):
+        written.append(_plot_pair(rows, metrics, a, b, pdir))
     return written
+
+
+def _plot_pair(
+    rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], a: str, b: str, pdir: Path
+) -> Path:
+    """``a`` against ``b`` on paired episodes (same replicate and axis values)."""
+    from hydroarm import plots
+    from hydroarm.metrics import UNITS
+
+    plt = plots.plt
+    pairs: dict[tuple, dict[str, Mapping[str, Any]]] = {}
+    for r in rows:
+        if r["status"] == "ok":
+            k = (r["replicate"], json.dumps(r["params"], sort_keys=True))
+            pairs.setdefault(k, {})[r["controller"]] = r
+    both = [p for p in pairs.values() if {a, b} <= set(p)]
+    name_a, name_b = plots.controller_label(a), plots.controller_label(b)
+    fig, axs = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 4), squeeze=False)
+    for m_i, metric in enumerate(metrics):
+        ax = axs[0, m_i]
+        x = np.array([p[b]["metrics"].get(metric, np.nan) for p in both])
+        y = np.array([p[a]["metrics"].get(metric, np.nan) for p in both])
+        ax.scatter(x, y, s=12, alpha=0.7)
+        finite = np.isfinite(x) & np.isfinite(y)
+        if finite.any():
+            lo = min(x[finite].min(), y[finite].min())
+            hi = max(x[finite].max(), y[finite].max())
+            ax.plot([lo, hi], [lo, hi], "k--", lw=0.8, label="equal")
+            better = int(np.sum(y[finite] < x[finite]))
+            ax.set_title(f"{name_a} lower in {better}/{int(finite.sum())}", fontsize=9)
+        unit = UNITS.get(metric, "")
+        ax.set_xlabel(f"{name_b} {metric} [{unit}]")
+        ax.set_ylabel(f"{name_a} {metric} [{unit}]")
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{name_a} against {name_b}, paired episodes (same seed and axis values)")
+    path = pdir / f"{a}_vs_{b}.png"
+    plots.save(fig, path)
+    return path

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from hydroarm.config import ConfigError, flatten, number, read_toml, set_dotted
+from hydroarm.controllers import names as controller_names
 
 #: Axis aliases → the task-file keys they set (all keys get the same value).
 ALIASES: dict[str, tuple[str, ...]] = {
@@ -47,7 +48,6 @@ DEFAULT_METRICS = ("task_ise", "task_rms_after_cut", "joint_ise", "motor_rms")
 STATUSES = ("ok", "diverged", "failed")
 _TOP = ("sweep", "set", "axes")
 _SWEEP_KEYS = ("base", "controllers", "replicates", "seed", "metrics", "name")
-CONTROLLERS = ("mrc", "pid")
 
 
 #: The task-file key the sweep sets itself: every episode's seed derives from [sweep] seed.
@@ -139,7 +139,7 @@ class EpisodeTask:
     Attributes:
         index: position in the expanded list.
         key: unique key (JSON of controller, replicate and axis values).
-        controller: "mrc" or "pid".
+        controller: a registered controller's name.
         replicate: replicate number.
         seed: the episode seed (written into ``task.seed``).
         params: axis name → value.
@@ -268,18 +268,19 @@ def parse_spec(
         _, base_doc = read_toml(base_path, SweepError)
     except SweepError as exc:
         raise SweepError(f"{at}[sweep] base: {exc}") from exc
-    controllers = sweep.get("controllers", list(CONTROLLERS))
+    registered = controller_names()
+    controllers = sweep.get("controllers", list(registered))
     if isinstance(controllers, str):
         controllers = [controllers]
     if (
         not isinstance(controllers, list)
         or not controllers
-        or any(c not in CONTROLLERS for c in controllers)
+        or any(c not in registered for c in controllers)
         or len(set(controllers)) != len(controllers)
     ):
         raise SweepError(
             f"{at}[sweep] controllers: a non-empty list of distinct names among "
-            f"{CONTROLLERS}, got {controllers!r}"
+            f"{registered}, got {controllers!r}"
         )
     replicates = sweep.get("replicates", 1)
     if isinstance(replicates, bool) or not isinstance(replicates, int) or replicates < 1:
