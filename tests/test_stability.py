@@ -100,7 +100,14 @@ def test_pd_observer_matrix_matches_pd_observer(
 # --- the closed loop --------------------------------------------------------------------
 
 
-def _run_code(arm: ArmParams, q0: np.ndarray, invert: bool, v0: np.ndarray, steps: int):
+def _run_code(
+    arm: ArmParams,
+    q0: np.ndarray,
+    invert: bool,
+    v0: np.ndarray,
+    steps: int,
+    predict_law: bool = False,
+):
     """The real controller (gravity on) against the linear discrete plant."""
     model = AnalyticModel(arm, Water())
     drive = DriveModel(lag=0.2, gain=0.95, period=T)
@@ -115,6 +122,7 @@ def _run_code(arm: ArmParams, q0: np.ndarray, invert: bool, v0: np.ndarray, step
         period=T,
         predictor=pred,
         invert_lag=invert,
+        predict_law=predict_law,
     )
 
     def obs(t: float, q: np.ndarray) -> dict:
@@ -151,14 +159,15 @@ def _run_linear(q0: np.ndarray, settings: st.LoopSettings, v0: np.ndarray, steps
     return np.array(out)
 
 
-@pytest.mark.parametrize("invert", [True, False])
+@pytest.mark.parametrize(("invert", "predict_law"), [(True, False), (False, False), (True, True)])
 def test_closed_loop_matrix_matches_the_controller(
-    arm: ArmParams, q0: np.ndarray, invert: bool
+    arm: ArmParams, q0: np.ndarray, invert: bool, predict_law: bool
 ) -> None:
     v0 = np.array([1e-3, -1e-3, 1e-3])  # rad/s; the code's start stays consistent
     steps = 30  # 3 s
-    code = _run_code(arm, q0, invert, v0, steps)
-    lin = _run_linear(q0, st.LoopSettings(invert_lag=invert), v0, steps)
+    code = _run_code(arm, q0, invert, v0, steps, predict_law)
+    settings = st.LoopSettings(invert_lag=invert, predict_law=predict_law)
+    lin = _run_linear(q0, settings, v0, steps)
     amp_q = np.abs(lin[:, :3]).max()
     amp_c = np.abs(lin[:, 3:]).max()
     # observed ≈ 1e-3 of the amplitude (the controller's RK4 at 10 substeps and its
@@ -168,12 +177,19 @@ def test_closed_loop_matrix_matches_the_controller(
     # the test discriminates: the other inversion setting, or a controller that
     # ignores the latency, or no disturbance estimate, predict visibly different runs
     for other in (
-        st.LoopSettings(invert_lag=not invert),
-        st.LoopSettings(invert_lag=invert, measurement_delay=0, sensor_delay=1),
-        st.LoopSettings(invert_lag=invert, mrc=MRCGains(K_D=(1.0, 1.5, 2.0))),
+        st.LoopSettings(invert_lag=not invert, predict_law=predict_law),
+        st.LoopSettings(
+            invert_lag=invert, measurement_delay=0, sensor_delay=1, predict_law=predict_law
+        ),
+        st.LoopSettings(
+            invert_lag=invert, mrc=MRCGains(K_D=(1.0, 1.5, 2.0)), predict_law=predict_law
+        ),
     ):
         wrong = _run_linear(q0, other, v0, steps)
         assert np.abs(code[:, :3] - wrong[:, :3]).max() > 0.1 * amp_q
+    if predict_law:  # and the law's prediction is seen too
+        plain = _run_linear(q0, st.LoopSettings(invert_lag=invert), v0, steps)
+        assert np.abs(code[:, 3:] - plain[:, 3:]).max() > 0.05 * amp_c
     if invert:  # ρ ≈ 0.84: it has decayed over the 3 s (without inversion ρ ≈ 0.97)
         assert np.abs(lin[-5:, :3]).max() < 0.2 * amp_q
 

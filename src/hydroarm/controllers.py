@@ -517,7 +517,8 @@ class ControllerOptions:
 
     The defaults are the working design (docs/reproduction.md): the predictor
     observer at ω_o = 8 rad/s with the drive's lag and the sensor latency
-    compensated, the lag inverted, disturbance estimate and payload adaptation on.
+    compensated, the lag inverted, the MRC law on the state one period ahead,
+    disturbance estimate and payload adaptation on.
     :meth:`paper` gives the paper's literal reading.
 
     Attributes:
@@ -572,7 +573,7 @@ class ControllerOptions:
     payload_adaptation: bool = True
     payload_time_constant: float = 0.3
     payload_known: bool = False
-    predict_law: bool = False
+    predict_law: bool = True
 
     @classmethod
     def paper(cls) -> ControllerOptions:
@@ -588,6 +589,7 @@ class ControllerOptions:
             disturbance_estimate=False,
             invert_actuator_lag=False,
             payload_adaptation=False,
+            predict_law=False,
         )
 
     def __post_init__(self) -> None:

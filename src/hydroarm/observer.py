@@ -599,6 +599,30 @@ class PredictorObserver:
                 self._base = self._advance(self._base, first)
             self._next_base = None
 
+    def predict_ahead(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The estimate one period from now if ``command`` (3,) [N·m] is held over it.
+
+        Returns (q̂ [rad], q̂̇ [rad/s], τ̂_a [N·m]) at t + T, each (3,); the observer's
+        state is not changed.
+        """
+        self._check()
+        return self._advance(self._now, vector("command", command, 3))
+
+    @property
+    def command_sensitivity(self) -> tuple[float, float]:
+        """(s_q [s²], s_v [s]): how a held command change moves the state in one period.
+
+        A change Δc held over T changes the joint torque by kΔc(1 − e^(−t/τ)); with the
+        inertia M taken constant over the period, q̂̇(t+T) moves by M⁻¹kΔc·s_v and q̂(t+T)
+        by M⁻¹kΔc·s_q, s_v = T − τ(1 − α), s_q = T²/2 − τT + τ²(1 − α), α = e^(−T/τ)
+        (s_v = T, s_q = T²/2 without lag).
+        """
+        T, tau = self.period, self.drive.lag
+        if tau == 0.0:
+            return 0.5 * T * T, T
+        one = 1.0 - self.drive.alpha
+        return 0.5 * T * T - tau * T + tau * tau * one, T - tau * one
+
     def shift_disturbance(self, delta: np.ndarray) -> None:
         """Add ``delta`` (3,) [N·m] to d̂ (a re-labelling when the model changes)."""
         self._d = self._d + vector("delta", delta, 3)

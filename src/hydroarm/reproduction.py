@@ -213,12 +213,14 @@ def _steps() -> list[tuple[str, str, dict]]:
         "invert_actuator_lag": False,
         "disturbance_estimate": False,
         "payload_adaptation": False,
+        "predict_law": False,
     }
     pred = {**paper, "observer": "predictor"}
     a = {**pred, "model_actuator_lag": True}
     b = {**a, "compensate_sensor_delay": True}
     c = {**b, "invert_actuator_lag": True}
-    d = {**c, "disturbance_estimate": True}
+    c2 = {**c, "predict_law": True}
+    d = {**c2, "disturbance_estimate": True}
     e = {**d, "payload_adaptation": True}
     return [
         ("discretisation", "the paper's PD observer (literal reading)", paper),
@@ -226,6 +228,7 @@ def _steps() -> list[tuple[str, str, dict]]:
         ("delays", "+ (a) observer models the lag and efficiency", a),
         ("delays", "+ (b) Smith prediction through the latency", b),
         ("delays", "+ (c) drive inverts the lag", c),
+        ("delays", "+ (d) the law on the state one period ahead", c2),
         ("disturbance", "+ disturbance estimate d̂, cancelled by the law", d),
         ("payload", "+ payload adaptation (the working design)", e),
         ("payload", "payload known to the controller instead", {**d, "payload_known": True}),
@@ -592,7 +595,7 @@ def generate(
     n_held = sum(len(v) for _, v in held) * len(held_ctrl)
     total = (
         2 * len(TASK_FILES) * 3  # literal, misread literal, working
-        + len(TASK_FILES) * (len(steps) + len(bandwidths) + 1)  # MRC step rows
+        + len(TASK_FILES) * (len(steps) + len(bandwidths) + 3)  # MRC step rows
         + (2 * len(TASK_FILES) if matched else 0)
         + n_held
     )
@@ -615,6 +618,10 @@ def generate(
         gain_rows = mrc_rows(
             [(f"ω_o = {bw:g} rad/s", {"observer_bandwidth": bw}) for bw in bandwidths]
             + [("Table 2's L, L_D mapped to discrete poles", {"observer_gains": "table2"})]
+            + [
+                (f"payload time constant τ_m = {tm:g} s", {"payload_time_constant": tm})
+                for tm in (0.15, 1.0)
+            ]
         )
         matched_res = None
         if matched:
@@ -767,7 +774,11 @@ def generate(
         "step response of the current loop and gear); (b) the sensor chain's latency "
         "(time stamps on the readings); (c) the same lag model and the joint torque now, "
         "which the controller reconstructs from its own commands (a torque sensor would "
-        "remove the dependence on the lag model).",
+        "remove the dependence on the lag model); (d) with the torque reached only at the "
+        "period's end, the MRC law is evaluated on the state predicted for that instant "
+        "(the command's own effect on it taken in linearly, "
+        "`MRCController._law_ahead`), which widens the plant inertia and lag the loop "
+        "tolerates (section 5).",
         "",
         *_step_table(by_step("delays")),
         "",
@@ -799,7 +810,7 @@ def generate(
         "",
         "### 3.5 The observer's gains",
         "",
-        "The working design with other observer poles, and with the poles of the "
+        "The working design with other observer poles, with the poles of the "
         "paper's continuous PD observer (Table 2's L, L_D, inertia at the line's "
         "start, mapped by z = e^(sT); disturbance pole at the slower rate):",
         "",
@@ -823,12 +834,7 @@ def generate(
         "| --- | --- | --- |",
         *[f"| {a} | {b} | **{c}** |" for a, b, c in t_rows],
         "",
-        "The saturation claim does not hold because nothing saturates: with the lag "
-        "compensated the initial transient stays within the motor limit. The ±1 N·m "
-        "claim does not hold in the disturbed condition for the MRC: the measurement "
-        "noise, through the observer at ω_o = 8 rad/s and the lag inversion, moves the "
-        "motor command by about a newton-metre (section 3.5: a slower observer lowers "
-        "it and lets the payload pull harder).",
+        *_working_notes(working),
         "",
         "## 5. Stability of the working design",
         "",
@@ -876,6 +882,27 @@ def generate(
         "",
     ]
     return "\n".join(out)
+
+
+def _working_notes(working: dict[str, dict[str, Outcome]]) -> list[str]:
+    """Why the §4.2 claims that fail for the working design's MRC fail, from its runs."""
+    dist = [working[f"{t}_disturbed"]["mrc"] for t in ("line", "circle")]
+    notes = []
+    if all(o.saturated_before == 0 for o in dist):
+        notes.append(
+            "The saturation claim does not hold because nothing saturates: with the lag "
+            "compensated the initial transient stays within the motor limit."
+        )
+    loud = [o.motor_peak_after for o in dist if o.motor_peak_after > QUIET_TORQUE]
+    if loud:
+        notes.append(
+            f"The ±{QUIET_TORQUE:g} N·m claim does not hold in the disturbed condition for "
+            f"the MRC (peaks {', '.join(_fmt(x) for x in loud)} N·m after {CUT:g} s): the "
+            "measurement noise, through the observer and the lag inversion, moves the "
+            "motor command (section 3.5: a slower observer lowers it and lets the "
+            "payload pull harder)."
+        )
+    return [" ".join(notes)] if notes else []
 
 
 def _comparison_section(

@@ -393,6 +393,10 @@ class LoopSettings:
         plant_lag: the plant's true lag τ_p [s] (None: ``lag``).
         plant_gain: the plant's true gain [1] (None: ``drive_gain``).
         sensor_delay: the sensor's true latency n_s [samples] (None: n).
+        predict_law: the law is evaluated on the state predicted one period ahead
+            (``ControllerOptions.predict_law``), as the controller does it: a
+            prediction under the "now" command c0, then the linear correction
+            G(c − c0), G = −M(K_P s_q + K_D s_v)M⁻¹k.
     """
 
     mrc: MRCGains = dataclasses.field(default_factory=MRCGains)
@@ -405,6 +409,7 @@ class LoopSettings:
     plant_lag: float | None = None
     plant_gain: float | None = None
     sensor_delay: int | None = None
+    predict_law: bool = False
 
     def __post_init__(self) -> None:
         for name in ("measurement_delay", "sensor_delay"):
@@ -454,6 +459,12 @@ class _Loop:
         self.kp, self.kd = np.array(s.mrc.K_P), np.array(s.mrc.K_D)
         self.alpha = math.exp(-T / s.lag) if s.lag > 0.0 else 0.0
         self.k = float(s.drive_gain)
+        one = 1.0 - self.alpha
+        self.sensitivity = (
+            (0.5 * T * T - s.lag * T + s.lag * s.lag * one, T - s.lag * one)
+            if s.lag > 0.0
+            else (0.5 * T * T, T)
+        )
         sizes = {
             "plant": 9,
             "sensor": 3 * self.ns,
@@ -493,10 +504,16 @@ class _Loop:
         q_hat, qd_hat, tau_hat = state[:3], state[3:6], state[6:]
         tau = self.mc @ (-self.kp * q_hat - self.kd * qd_hat) + self.kc @ q_hat
         tau = tau + self.dc @ qd_hat - d
-        if self.s.invert_lag:
-            c = (tau - self.alpha * tau_hat) / (self.k * (1.0 - self.alpha))
-        else:
-            c = tau / self.k
+        scale = self.k * (1.0 - self.alpha) if self.s.invert_lag else self.k
+        c = (tau - (self.alpha * tau_hat if self.s.invert_lag else 0.0)) / scale
+        if self.s.predict_law:
+            ahead = self.ac @ state + self.bc @ c + self.bd @ d
+            qa, qda = ahead[:3], ahead[3:6]
+            tau_a = self.mc @ (-self.kp * qa - self.kd * qda) + self.kc @ qa + self.dc @ qda - d
+            sq, sv = self.sensitivity
+            G = -self.mc @ np.diag(self.kp * sq + self.kd * sv) @ np.linalg.inv(self.mc) * self.k
+            rhs = tau_a - G @ c - (self.alpha * tau_hat if self.s.invert_lag else 0.0)
+            c = np.linalg.solve(scale * np.eye(3) - G, rhs)
         u = c.copy()
         if joint is not None:
             u[joint] = injected
@@ -913,8 +930,11 @@ def summary(*, n: int = 50) -> dict[str, Any]:
     q0 = line_start(arm)
     out["predictor_bandwidth"] = predictor_radius(bandwidth_gains(PERIOD, BANDWIDTH))
     out["predictor_table2"] = predictor_radius(table2_gains(PERIOD, old, model.mass_matrix(q0)))
-    working = LoopSettings()
-    out["closed_invert"] = closed_loop_matrix(q0, working).radius
+    working = LoopSettings(predict_law=True)
+    out["closed_working"] = closed_loop_matrix(q0, working).radius
+    out["closed_invert"] = closed_loop_matrix(q0, LoopSettings()).radius
+    out["inertia_range_now"] = inertia_range(q0, LoopSettings())
+    out["lag_range_now"] = (smallest_lag(q0, LoopSettings()), largest_lag(q0, LoopSettings()))
     out["closed_no_invert"] = closed_loop_matrix(
         q0, dataclasses.replace(working, invert_lag=False)
     ).radius
@@ -955,15 +975,21 @@ def report_rows(data: dict[str, Any] | None = None) -> list[tuple[str, str]]:
             rows.append((f"old PD observer ρ along the {kind} ({label})", f"{lo:.3f} … {hi:.3f}"))
     rows.append(("predictor ρ, bandwidth_gains(0.1, 8)", f"{d['predictor_bandwidth']:.4f}"))
     rows.append(("predictor ρ, table2_gains", f"{d['predictor_table2']:.4f}"))
-    rows.append(("closed-loop ρ at line start, lag inversion", f"{d['closed_invert']:.4f}"))
-    rows.append(("closed-loop ρ at line start, no inversion", f"{d['closed_no_invert']:.4f}"))
+    rows.append(("closed-loop ρ at line start, the working design", f"{d['closed_working']:.4f}"))
+    rows.append(("closed-loop ρ, lag inversion, law on the state now", f"{d['closed_invert']:.4f}"))
+    rows.append(
+        ("closed-loop ρ, working design without the lag inversion", f"{d['closed_no_invert']:.4f}")
+    )
     rows.append(
         ("closed-loop ρ, K_D = (1, 1.5, 2), inversion", f"{d['closed_misread_invert']:.4f}")
     )
     rows.append(
         ("closed-loop ρ, K_D = (1, 1.5, 2), no inversion", f"{d['closed_misread_no_invert']:.4f}")
     )
-    for key, label in (("margins_invert", "inversion"), ("margins_no_invert", "no inversion")):
+    for key, label in (
+        ("margins_invert", "working design"),
+        ("margins_no_invert", "without the lag inversion"),
+    ):
         for m in d[key]:
             rows.append(
                 (
@@ -976,7 +1002,7 @@ def report_rows(data: dict[str, Any] | None = None) -> list[tuple[str, str]]:
             )
     rows.append(
         (
-            "stable plant lag τ_p (controller models 0.2 s), inversion",
+            "stable plant lag τ_p (controller models 0.2 s), working design",
             f"{d['smallest_lag']:.3f} … {d['largest_lag']:.3f} s",
         )
     )
@@ -996,6 +1022,10 @@ def report_rows(data: dict[str, Any] | None = None) -> list[tuple[str, str]]:
     )
     lo, hi = d["inertia_range"]
     rows.append(("plant / model inertia ratio with ρ < 1", f"{lo:.2f} … {hi:.2f}"))
+    lo, hi = d["inertia_range_now"]
+    rows.append(("the same, law on the state now", f"{lo:.2f} … {hi:.2f}"))
+    lo, hi = d["lag_range_now"]
+    rows.append(("stable plant lag, law on the state now", f"{lo:.3f} … {hi:.3f} s"))
     rows.append(
         (
             "`mujoco`-mode plant / model inertia (diagonal, line start)",
