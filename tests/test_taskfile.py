@@ -6,17 +6,19 @@ import dataclasses
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from hydroarm import experiment, taskfile, trajectories
+from hydroarm import experiment, kinematics, taskfile, trajectories
 from hydroarm.actuators import ActuatorParams
 from hydroarm.controllers import ControllerOptions, MRCGains, PIDGains
 from hydroarm.currents import GaussMarkovCurrent
 from hydroarm.kinematics import WorkspaceError
 from hydroarm.observer import ObserverGains
 from hydroarm.sensors import SensorParams
-from hydroarm.suite import CurrentConfig, EnvConfig
+from hydroarm.suite import CurrentConfig, EnvConfig, build_environment
 from hydroarm.taskfile import Experiment, TaskFileError
+from hydroarm.trajectories import Circle, Line
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 #: the top-level tables of a task file
@@ -89,6 +91,14 @@ def _changed_everywhere() -> Experiment:
     period = 0.04
     env = EnvConfig(
         trajectory="circle",
+        geometry=Circle(
+            centre=(0.3, 0.4, 0.3),
+            radius=0.15,
+            normal=(0.0, 0.6, 0.8),
+            duration=7.52,
+            revolutions=2.0,
+            start_direction=(1.0, 0.0, 0.0),
+        ),
         duration=7.52,
         elbow="down",
         initial_error=(0.05, -0.1, 0.2),
@@ -133,6 +143,7 @@ def _changed_everywhere() -> Experiment:
         payload_adaptation=False,
         payload_time_constant=2.0,
         payload_known=True,
+        predict_law=False,
     )
     return Experiment(
         env=env,
@@ -265,3 +276,31 @@ def test_reachable_variants_are_accepted(tmp_path: Path) -> None:
     assert exp.env.elbow == "down"
     assert exp.env.duration == 3.0
     assert exp.env.path().duration == 3.0
+
+
+def test_trajectory_geometry_from_the_task_file(tmp_path: Path) -> None:
+    # the paper's geometry by default, named in dumps
+    default = taskfile.load(_write(tmp_path, "[task]\nduration = 10.0\n"))
+    assert default.env.geometry is None
+    assert default.env.path() == Line.paper()
+    assert "[task.line]\nstart = [0.2, 0.6, 0.5]\nend = [0.5, 0.3, 0.2]\n" in taskfile.dumps(
+        default
+    )
+    # a changed line: parsed, round-trips through dumps, moves the reference
+    text = "[task]\nduration = 10.0\n\n[task.line]\nstart = [0.25, 0.55, 0.45]\n"
+    exp = taskfile.load(_write(tmp_path, text))
+    assert exp.env.path() == Line((0.25, 0.55, 0.45), (0.5, 0.3, 0.2), 10.0)
+    again = taskfile.parse(tomllib.loads(taskfile.dumps(exp)))
+    assert again == dataclasses.replace(exp, source="")
+    p0, _, _ = exp.env.path().sample(0.0)
+    np.testing.assert_allclose(p0, (0.25, 0.55, 0.45))
+    env, task = build_environment(exp.env)
+    q_ref = task.reference.sample(0.0)[0]
+    np.testing.assert_allclose(kinematics.forward(exp.env.nominal_arm(), q_ref), p0, atol=1e-12)
+    # the geometry of another trajectory is checked, not used
+    other = taskfile.load(_write(tmp_path, "[task.circle]\nradius = 0.1\n"))
+    assert other.env.geometry is None
+    with pytest.raises(taskfile.TaskFileError, match=r"\[task.circle\]: radius"):
+        taskfile.load(_write(tmp_path, "[task.circle]\nradius = -0.1\n"))
+    with pytest.raises(taskfile.TaskFileError, match=r"\[task.line\].*unknown key 'radius'"):
+        taskfile.load(_write(tmp_path, "[task.line]\nradius = 0.1\n"))

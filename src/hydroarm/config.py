@@ -36,7 +36,6 @@ from hydroarm.observer import ObserverGains
 from hydroarm.params import ArmParams, ParameterError, Water, current_from_angles, perturb
 from hydroarm.sensors import SensorParams
 
-TRAJECTORIES = ("line", "circle")
 CONDITIONS = ("ideal", "disturbed")
 
 
@@ -264,8 +263,11 @@ class EnvConfig:
     """Everything that defines a tracking environment (not the controller).
 
     Attributes:
-        trajectory: the trajectory's name, "line" or "circle" (the paper's, see
-            :mod:`hydroarm.trajectories`).
+        trajectory: the trajectory's name, one of
+            :data:`hydroarm.trajectories.TRAJECTORIES` ("line", "circle": the paper's).
+        geometry: the trajectory with its geometry (an instance of the registered
+            class), or None for the default geometry (the paper's); its duration is
+            set to ``duration``, and a geometry equal to the default is stored as None.
         duration: episode length [s]; also the trajectory's duration.
         elbow: inverse-kinematics branch of the reference.
         initial_error: desired − actual tool-tip position at t = 0 [m].
@@ -282,7 +284,7 @@ class EnvConfig:
         record_every: plant steps between recorded samples (for metrics and plots).
     """
 
-    trajectory: Literal["line", "circle"] = "line"
+    trajectory: str = "line"
     duration: float = 10.0
     elbow: Literal["up", "down"] = "up"
     initial_error: tuple[float, float, float] = trajectories.PAPER_INITIAL_ERROR
@@ -296,11 +298,12 @@ class EnvConfig:
     sensor: SensorParams = SensorParams()
     record_every: int = 10
     current_process: GaussMarkovCurrent | None = None
+    geometry: trajectories.Trajectory | None = None
 
     def __post_init__(self) -> None:
-        if self.trajectory not in TRAJECTORIES:
+        if self.trajectory not in trajectories.TRAJECTORIES:
             raise ParameterError(
-                f"trajectory must be one of {TRAJECTORIES}, got {self.trajectory!r}"
+                f"trajectory must be one of {trajectories.names()}, got {self.trajectory!r}"
             )
         if self.mode not in plant.MODES:
             raise ParameterError(f"mode must be one of {plant.MODES}, got {self.mode!r}")
@@ -329,6 +332,16 @@ class EnvConfig:
                 f"record_every ({self.record_every}) must divide the {round(steps)} plant "
                 "steps of a control period"
             )
+        if self.geometry is not None:
+            entry = trajectories.get(self.trajectory)
+            if not isinstance(self.geometry, entry.cls):
+                raise ParameterError(
+                    f"geometry must be a {entry.cls.__name__} for trajectory "
+                    f"{self.trajectory!r}, got {type(self.geometry).__name__}"
+                )
+            geometry = dataclasses.replace(self.geometry, duration=self.duration)
+            default = entry.default(self.duration)
+            object.__setattr__(self, "geometry", None if geometry == default else geometry)
 
     @classmethod
     def preset(cls, trajectory: str, condition: str) -> EnvConfig:
@@ -363,10 +376,10 @@ class EnvConfig:
         return self.actuator.control_period
 
     def path(self) -> trajectories.Trajectory:
-        """The task-space trajectory to follow, scaled to ``duration``."""
-        if self.trajectory == "line":
-            return dataclasses.replace(trajectories.Line.paper(), duration=self.duration)
-        return dataclasses.replace(trajectories.Circle.paper(), duration=self.duration)
+        """The task-space trajectory to follow with its geometry, scaled to ``duration``."""
+        if self.geometry is not None:
+            return self.geometry
+        return trajectories.get(self.trajectory).default(self.duration)
 
     def nominal_arm(self) -> ArmParams:
         """The arm as the controller knows it: the paper's, no payload."""

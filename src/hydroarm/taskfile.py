@@ -2,8 +2,19 @@
 
 A task file names every knob of a run. Its tables and keys (units in brackets):
 
-    [task]        trajectory ("line" | "circle"), duration [s], elbow ("up" | "down"),
+    [task]        trajectory ("line" | "circle": hydroarm.trajectories.TRAJECTORIES),
+                  duration [s] (also the trajectory's), elbow ("up" | "down"),
                   initial_error [m] (desired − actual at t = 0), seed
+    [task.line]   the line's geometry, base frame: start [m], end [m] (3-lists;
+                  defaults: the paper's (0.2, 0.6, 0.5) → (0.5, 0.3, 0.2))
+    [task.circle] the circle's geometry, base frame: centre [m] (3-list), radius [m],
+                  normal (3-list, any length), revolutions, start_direction (3-list,
+                  from the centre towards the first point; its part along the normal
+                  is dropped) (defaults: Circle.paper(), diameter 0.4 m centred on
+                  (0.35, 0.45, 0.35) normal to the line, from its highest point)
+                  Each registered trajectory has such a table of its geometry fields
+                  (TrajectoryEntry.units); only the chosen trajectory's is used, the
+                  others are checked (so that a sweep over trajectory can carry both).
     [plant]       mode ("paper" | "mujoco" | "none"), timestep [s], uncertainty
                   (relative, plant only), payload [kg], record_every (plant steps)
     [plant.current]  speed [m/s], sideslip [deg], attack [deg] (the mean current)
@@ -40,6 +51,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from hydroarm import trajectories
 from hydroarm.actuators import ActuatorParams
 from hydroarm.config import (
     CurrentConfig,
@@ -89,17 +101,25 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
     )
     base = EnvConfig()
     env_values: dict[str, Any] = {}
+    nested = {"task": set(trajectories.TRAJECTORIES), "plant": {"current"}}
     for table_name, keys in (("task", _TASK_KEYS), ("plant", _PLANT_KEYS)):
         table = subtable(doc, table_name, at)
-        known = set(keys) | ({"current"} if table_name == "plant" else set())
-        reject_unknown(table, known, f"{at}[{table_name}]")
+        reject_unknown(table, set(keys) | nested[table_name], f"{at}[{table_name}]")
         for key, value in table.items():
-            if key == "current":
+            if key in nested[table_name]:
                 continue
             field = keys[key]
             env_values[field] = check_value(
                 f"{at}[{table_name}] {key}", value, getattr(base, field)
             )
+    geometries = {
+        name: _geometry(entry, subtable(subtable(doc, "task", at), name, at, "task"), at)
+        for name, entry in trajectories.TRAJECTORIES.items()
+        if name in subtable(doc, "task", at)
+    }
+    chosen = env_values.get("trajectory", base.trajectory)
+    if chosen in geometries:
+        env_values["geometry"] = geometries[chosen]
     plant_table = subtable(doc, "plant", at)
     current_table = dict(subtable(plant_table, "current", at, "plant"))
     process = None
@@ -139,6 +159,13 @@ def parse(doc: Mapping[str, Any], *, source: str = "") -> Experiment:
                     message = f"[{table}] {key}{message[len(field) :]}"
         raise TaskFileError(f"{at}{message}") from exc
     return Experiment(env=env, gains=gains, observer=observer, options=options, source=source)
+
+
+def _geometry(entry: trajectories.TrajectoryEntry, table: Mapping[str, Any], at: str) -> Any:
+    """The geometry of ``[task.<name>]``: the entry's default with the table's values."""
+    where = f"{at}[task.{entry.name}]"
+    reject_unknown(table, entry.units, where)
+    return dataclass_from(entry.cls, table, where, defaults=entry.paper())
 
 
 #: Task seeds are 32-bit unsigned integers (numpy's legacy ``RandomState``).
@@ -200,6 +227,10 @@ def dumps(exp: Experiment) -> str:
     lines = ["[task]"]
     for key, field in _TASK_KEYS.items():
         lines.append(f"{key} = {fmt(getattr(env, field))}")
+    path = env.path()
+    lines += ["", f"[task.{env.trajectory}]"]
+    for key in trajectories.get(env.trajectory).units:
+        lines.append(f"{key} = {fmt(getattr(path, key))}")
     lines += ["", "[plant]"]
     for key, field in _PLANT_KEYS.items():
         lines.append(f"{key} = {fmt(getattr(env, field))}")

@@ -19,13 +19,22 @@ trajectory against the workspace and its singularities before a run.
 
 Before and after the trajectory (t < 0, t > duration) the reference holds its end
 point at rest.
+
+The registry :data:`TRAJECTORIES` (name → :class:`TrajectoryEntry`: the class, its
+paper geometry and the units of its geometry fields) is what task files
+(``[task] trajectory`` and the ``[task.<name>]`` geometry table), the environment
+(:meth:`hydroarm.config.EnvConfig.path`) and sweeps know of trajectories. A new one
+is a frozen dataclass with a ``duration`` field and ``sample(t)``, decorated with
+:func:`register`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -33,6 +42,7 @@ from hydroarm import kinematics
 from hydroarm._checks import vector
 from hydroarm.kinematics import WorkspaceError
 from hydroarm.params import ArmParams, ParameterError
+from hydroarm.registry import Registry
 
 Elbow = Literal["up", "down"]
 
@@ -46,6 +56,8 @@ MIN_SIN_ELBOW = 0.05
 #: Default smallest distance [m] of the tool tip from the z axis (a singularity of
 #: joint 1).
 MIN_AXIS_DISTANCE = 0.02
+#: A vector this close to unit length (or a dot product this close to 0) is kept as is.
+_UNIT_TOLERANCE = 4e-15
 
 
 class SingularityError(WorkspaceError):
@@ -112,6 +124,70 @@ class Trajectory(Protocol):
 
 
 @dataclass(frozen=True)
+class TrajectoryEntry:
+    """A registered trajectory.
+
+    Attributes:
+        name: its name in task files (``[task] trajectory``, ``[task.<name>]``).
+        cls: a frozen dataclass with a ``duration`` field [s] and ``sample(t)``.
+        paper: the default geometry (the paper's, or ours where it gives none).
+        units: geometry field → unit: the keys of the task file's ``[task.<name>]``
+            table (``duration`` is ``[task] duration``).
+    """
+
+    name: str
+    cls: type
+    paper: Callable[[], Any]
+    units: Mapping[str, str]
+
+    def default(self, duration: float) -> Any:
+        """The default geometry run in ``duration`` [s]."""
+        return dataclasses.replace(self.paper(), duration=duration)
+
+
+#: name → entry, in registration order.
+TRAJECTORIES: Registry[TrajectoryEntry] = Registry("trajectory")
+
+
+def register(name: str, *, units: Mapping[str, str]) -> Callable[[type], type]:
+    """A class decorator registering a trajectory class under ``name``.
+
+    The class's ``paper()`` classmethod gives the default geometry.
+
+    Args:
+        name: the trajectory's name (a TOML key).
+        units: geometry field → unit, the keys settable from a task file.
+
+    Raises:
+        ParameterError: the name is taken, or a unit names no field of the class.
+    """
+
+    def decorator(cls: type) -> type:
+        fields = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(units) - fields)
+        if unknown or "duration" in units or "duration" not in fields:
+            raise ParameterError(
+                f"trajectory {name!r}: geometry fields {sorted(units)} must be fields of "
+                f"{cls.__name__} other than its duration"
+            )
+        TRAJECTORIES.add(name, TrajectoryEntry(name, cls, cls.paper, dict(units)))
+        return cls
+
+    return decorator
+
+
+def get(name: str) -> TrajectoryEntry:
+    """The entry of trajectory ``name`` (a ParameterError listing the others if none)."""
+    return TRAJECTORIES.get_entry(name)
+
+
+def names() -> tuple[str, ...]:
+    """The registered trajectories' names."""
+    return TRAJECTORIES.names()
+
+
+@register("line", units={"start": "m", "end": "m"})
+@dataclass(frozen=True)
 class Line:
     """A straight line from ``start`` to ``end`` with the quintic time scaling.
 
@@ -152,6 +228,10 @@ class Line:
         return a + s * d, sd * d, sdd * d
 
 
+@register(
+    "circle",
+    units={"centre": "m", "radius": "m", "normal": "-", "revolutions": "-", "start_direction": "-"},
+)
 @dataclass(frozen=True)
 class Circle:
     """A circle in a plane of any orientation, run with the quintic time scaling.
@@ -182,10 +262,13 @@ class Circle:
         set_ = object.__setattr__
         set_(self, "centre", tuple(float(x) for x in _vec3("centre", self.centre)))
         set_(self, "radius", _positive("radius", self.radius))
+        # already unit (or orthogonal) vectors are kept bit for bit, so that a circle
+        # written out (hydroarm.taskfile.dumps) reads back equal
         n = _vec3("normal", self.normal)
         if np.linalg.norm(n) == 0.0:
             raise ParameterError("normal must be non-zero")
-        n = n / np.linalg.norm(n)
+        if abs(np.linalg.norm(n) - 1.0) > _UNIT_TOLERANCE:
+            n = n / np.linalg.norm(n)
         set_(self, "normal", tuple(float(x) for x in n))
         set_(self, "duration", _positive("duration", self.duration))
         set_(self, "revolutions", _positive("revolutions", self.revolutions))
@@ -193,10 +276,11 @@ class Circle:
             ref = np.array([0.0, 0.0, 1.0]) if abs(n[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
         else:
             ref = _vec3("start_direction", self.start_direction)
-        u = ref - (ref @ n) * n
+        u = ref if abs(ref @ n) <= _UNIT_TOLERANCE else ref - (ref @ n) * n
         if np.linalg.norm(u) < 1e-9 * max(1.0, float(np.linalg.norm(ref))):
             raise ParameterError("start_direction must not be parallel to normal")
-        u = u / np.linalg.norm(u)
+        if abs(np.linalg.norm(u) - 1.0) > _UNIT_TOLERANCE:
+            u = u / np.linalg.norm(u)
         set_(self, "start_direction", tuple(float(x) for x in u))
 
     @classmethod

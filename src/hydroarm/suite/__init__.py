@@ -1,6 +1,7 @@
 """dm_control tasks of hydroarm: ``load(task, condition, **overrides)``.
 
-Tasks: ``line`` and ``circle`` (the paper's trajectories); conditions: ``ideal``
+Tasks: the registered trajectories (:data:`hydroarm.trajectories.TRAJECTORIES`:
+``line`` and ``circle``, the paper's); conditions: ``ideal``
 and ``disturbed`` (§4.2). See :mod:`hydroarm.suite.tracking` for the observation
 and action specs, units and reward.
 
@@ -14,17 +15,14 @@ import dataclasses
 
 from dm_control.rl import control
 
-from hydroarm.config import CONDITIONS, TRAJECTORIES, CurrentConfig, EnvConfig
+from hydroarm import trajectories
+from hydroarm.config import CONDITIONS, CurrentConfig, EnvConfig
 from hydroarm.params import ParameterError
 from hydroarm.suite.physics import ArmPhysics
 from hydroarm.suite.tracking import TrackingTask, build_environment
 
-#: The trajectories :func:`load` accepts (:data:`hydroarm.config.TRAJECTORIES`).
-TASKS = TRAJECTORIES
-
 __all__ = [
     "CONDITIONS",
-    "TASKS",
     "ArmPhysics",
     "CurrentConfig",
     "EnvConfig",
@@ -38,7 +36,7 @@ def load(task: str, condition: str = "ideal", **overrides: object) -> control.En
     """A tracking environment, the dm_control way.
 
     Args:
-        task: "line" or "circle".
+        task: a registered trajectory, "line" or "circle".
         condition: "ideal" or "disturbed".
         **overrides: fields of :class:`EnvConfig` to change, e.g. ``seed=3``,
             ``duration=2.0``, ``mode="mujoco"``.
@@ -46,8 +44,8 @@ def load(task: str, condition: str = "ideal", **overrides: object) -> control.En
     Returns:
         A ``dm_control.rl.control.Environment``.
     """
-    if task not in TASKS:
-        raise ParameterError(f"unknown task {task!r}; choose one of {TASKS}")
+    if task not in trajectories.TRAJECTORIES:
+        raise ParameterError(f"unknown task {task!r}; choose one of {trajectories.names()}")
     config = EnvConfig.preset(task, condition)
     fields = {f.name for f in dataclasses.fields(EnvConfig)}
     unknown = sorted(set(overrides) - fields)
