@@ -31,7 +31,7 @@ reproduce: $(STAMP)
 	$(VENV)/bin/hydroarm reproduce --out docs/reproduction.md
 
 test: $(STAMP)
-	$(VENV)/bin/ruff check src tests bench
+	$(VENV)/bin/ruff check src tests bench examples
 	$(PY) -m pytest -q
 
 # the Ray executor's tests need the optional extra (a large download): not in `make test`
@@ -45,11 +45,11 @@ bench: $(STAMP)
 	$(PY) bench/bench_sweeps.py
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests bench
-	$(VENV)/bin/ruff format --check src tests bench
+	$(VENV)/bin/ruff check src tests bench examples
+	$(VENV)/bin/ruff format --check src tests bench examples
 
 format: $(STAMP)
-	$(VENV)/bin/ruff format src tests bench
+	$(VENV)/bin/ruff format src tests bench examples
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache .ruff_cache
