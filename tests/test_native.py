@@ -91,6 +91,23 @@ def rel(actual: np.ndarray, expected: np.ndarray) -> float:
     return float(np.max(np.abs(actual - expected)) / max(np.max(np.abs(expected)), 1e-300))
 
 
+def native_equals_python(
+    c_callback: object, model: mujoco.MjModel, data: mujoco.MjData
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Assert the C and Python callbacks agree at data's state.
+
+    Returns:
+        (qacc, inertia) with the Python callback and with none.
+    """
+    qacc_py, m_py, frc_py = forward_with(plant.passive_python, model, data)
+    qacc_c, m_c, frc_c = forward_with(c_callback, model, data)
+    qacc_0, m_0, _ = forward_with(None, model, data)
+    assert rel(qacc_c, qacc_py) < QACC_RTOL
+    assert rel(m_c, m_py) < QACC_RTOL
+    assert rel(frc_c, frc_py) < QACC_RTOL
+    return (qacc_py, m_py), (qacc_0, m_0)
+
+
 def random_state(model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator) -> None:
     data.qpos[:] = rng.uniform(-np.pi, np.pi, model.nq)
     data.qvel[:] = rng.normal(0.0, 2.0, model.nv)
@@ -211,12 +228,7 @@ def test_qacc_matches_python_at_random_states(
         model.opt.wind[:] = current
         for _ in range(10):
             random_state(model, data, rng)
-            qacc_py, m_py, frc_py = forward_with(plant.passive_python, model, data)
-            qacc_c, m_c, frc_c = forward_with(c_callback, model, data)
-            qacc_0, _, _ = forward_with(None, model, data)
-            assert rel(qacc_c, qacc_py) < QACC_RTOL
-            assert rel(m_c, m_py) < QACC_RTOL
-            assert rel(frc_c, frc_py) < QACC_RTOL
+            (qacc_py, _), (qacc_0, _) = native_equals_python(c_callback, model, data)
             effect = max(effect, rel(qacc_0, qacc_py))
     if mode == "none":
         assert effect == 0.0
@@ -345,3 +357,33 @@ def test_other_integrators_match_python(c_callback: object, integrator: str) -> 
     reference = _trajectory(plant.passive_python, model, 0.5)
     fast = _trajectory(c_callback, model, 0.5)
     assert np.max(np.abs(fast - reference)) < TRAJECTORY_ATOL
+
+
+@pytest.mark.parametrize(
+    "flags",
+    [
+        plant.FLAG_BUOYANCY,
+        plant.FLAG_DAMPING | plant.FLAG_GEOM_FRAME,
+        plant.FLAG_ADDED_MASS | plant.FLAG_ADDED_MASS_VELOCITY,
+    ],
+    ids=["buoyancy", "damping-at-geom", "added-mass"],
+)
+def test_a_registered_mode_runs_natively_from_its_flags(c_callback: object, flags: int) -> None:
+    # a mode is one registry entry: the callbacks read its flags, nothing else changes
+    mode = plant.HydroMode("toy", fluid_model=False, flags=flags)
+    plant.register_mode(mode)
+    try:
+        rng = np.random.default_rng(11)
+        model = plant.build_model(offset_arm(10.0), Water(), mode="toy", backend="native")
+        data = mujoco.MjData(model)
+        assert native.is_active(model)
+        model.opt.wind[:] = CURRENTS[-1]
+        for _ in range(5):
+            random_state(model, data, rng)
+            (qacc_py, m_py), (qacc_0, m_0) = native_equals_python(c_callback, model, data)
+            assert rel(qacc_0, qacc_py) > 1e-6  # the terms act
+            # the inertia changes exactly when added mass is on
+            assert (rel(m_0, m_py) > 0) == bool(flags & plant.FLAG_ADDED_MASS)
+    finally:
+        plant.MODES.remove("toy")
+    assert "toy" not in plant.MODES

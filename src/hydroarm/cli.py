@@ -147,7 +147,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from hydroarm import compare, plant, plots
 
     _check_compare_args(args)
-    modes = plant.MODES
+    modes = plant.MODES.names()
     steps = int(round(args.duration / args.timestep))
     with tqdm(
         total=steps * (1 + len(modes)), desc="compare", unit="step", disable=args.quiet

@@ -64,7 +64,7 @@ def run_comparison(
     arm: ArmParams | None = None,
     water: Water | None = None,
     *,
-    modes: Sequence[str] = plant.MODES,
+    modes: Sequence[str] | None = None,
     duration: float = 10.0,
     timestep: float = 0.001,
     sample_every: int = SAMPLE_EVERY,
@@ -75,7 +75,8 @@ def run_comparison(
     Args:
         arm: arm parameters (default the paper's).
         water: the water (default sea water at rest).
-        modes: plant hydrodynamics modes to run.
+        modes: plant hydrodynamics modes to run (default: every registered one,
+            :data:`hydroarm.plant.MODES`).
         duration: simulated time [s].
         timestep: plant and RK4 step [s].
         sample_every: record every this many steps.
@@ -115,7 +116,7 @@ def run_comparison(
         if progress is not None:
             progress(1)
     traces = {}
-    for mode in modes:
+    for mode in plant.MODES.names() if modes is None else modes:
         model = plant.build_model(arm, water, mode=mode, timestep=timestep)
         data = mujoco.MjData(model)
         plant.set_state(model, data, Q0, np.zeros(3))

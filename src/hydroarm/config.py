@@ -306,7 +306,7 @@ class EnvConfig:
                 f"trajectory must be one of {trajectories.names()}, got {self.trajectory!r}"
             )
         if self.mode not in plant.MODES:
-            raise ParameterError(f"mode must be one of {plant.MODES}, got {self.mode!r}")
+            raise ParameterError(f"mode must be one of {plant.MODES.names()}, got {self.mode!r}")
         if self.elbow not in ("up", "down"):
             raise ParameterError(f"elbow must be 'up' or 'down', got {self.elbow!r}")
         for name in ("duration", "timestep"):

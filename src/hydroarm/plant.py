@@ -1,6 +1,9 @@
 """The MuJoCo plant: the MJCF model with parameters applied and its hydrodynamics.
 
-Three hydrodynamics modes (see models/README.md and the README):
+The hydrodynamics modes are the registry :data:`MODES` (name → :class:`HydroMode`:
+whether MuJoCo's fluid model is on and which terms, :data:`FLAGS`, the passive
+callback adds; the callback reads those flags from the model, not a mode name). The
+shipped three (see models/README.md and the README):
 
 ``paper``
     MuJoCo's fluid model is off (density and viscosity 0 in ``<option>``); a
@@ -48,28 +51,79 @@ import numpy as np
 from hydroarm import hydro, native
 from hydroarm.hydro import cross
 from hydroarm.params import GRAVITY, ArmParams, Water
+from hydroarm.registry import Registry
 
-Mode = Literal["paper", "mujoco", "none"]
+Mode = str
 Backend = Literal["auto", "native", "python"]
-MODES: tuple[str, ...] = ("paper", "mujoco", "none")
-_MODE_CODE = {"none": 0.0, "paper": 1.0, "mujoco": 2.0}
+
+#: The terms the passive callback adds, bits of the numeric's flags (hydro_passive.c
+#: has the same values). No flag set: the callback does nothing.
+FLAG_ADDED_MASS = 1  #: added-mass inertia ΣJᵀAJ in M and its acceleration bias
+FLAG_ADDED_MASS_VELOCITY = 2  #: the velocity products of added mass (Coriolis, Munk)
+FLAG_DAMPING = 4  #: skin friction, drag and lift
+FLAG_BUOYANCY = 8  #: buoyancy at the centre of buoyancy
+#: link quantities at the geom frame with MuJoCo's ellipsoid added mass
+#: (``geom_fluid``), instead of the centre-of-buoyancy site with hydro's added mass
+FLAG_GEOM_FRAME = 16
+FLAGS = {
+    "added_mass": FLAG_ADDED_MASS,
+    "added_mass_velocity": FLAG_ADDED_MASS_VELOCITY,
+    "damping": FLAG_DAMPING,
+    "buoyancy": FLAG_BUOYANCY,
+    "geom_frame": FLAG_GEOM_FRAME,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class HydroMode:
+    """A plant hydrodynamics mode.
+
+    Attributes:
+        name: its name (``[plant] mode``, ``build_model(mode=...)``).
+        fluid_model: MuJoCo's ellipsoid fluid model on (``<option>`` density and
+            viscosity of the water, ``wind`` the current); off: both 0.
+        flags: what the passive callback adds, an or of the ``FLAG_*`` bits.
+        in_water: the links' hydrodynamic parameters are those of the water (False:
+            of air, density 0).
+        colour: matplotlib colour in figures (``hydroarm compare``).
+        description: one line for tables.
+    """
+
+    name: str
+    fluid_model: bool
+    flags: int
+    in_water: bool = True
+    colour: str = "tab:gray"
+    description: str = ""
+
+
+#: name → mode, in registration order.
+MODES: Registry[HydroMode] = Registry("hydrodynamics mode")
+
+
+def register_mode(mode: HydroMode) -> HydroMode:
+    """Add ``mode`` to :data:`MODES` (a ParameterError if the name is taken)."""
+    if mode.flags & ~sum(FLAGS.values()):
+        raise PlantError(f"mode {mode.name!r}: unknown flag bits in {mode.flags:#x}")
+    return MODES.add(mode.name, mode)
+
 
 NUMERIC_NAME = "hydroarm_hydro"
 #: Layout of the ``hydroarm_hydro`` numeric: a header, then one record per link.
 NUMERIC_LAYOUT = {
-    "header": ("version", "mode (0 none, 1 paper, 2 mujoco)", "density [kg/m^3]", "nlinks"),
+    "header": ("version", "flags (FLAG_*; 0: inactive)", "density [kg/m^3]", "nlinks"),
     "link": (
         "body id",
         "cob site id",
         "geom id",
-        "added mass x y z [kg], rx ry rz [kg m^2] (paper: site frame; mujoco: geom frame)",
+        "added mass x y z [kg], rx ry rz [kg m^2] (site frame; FLAG_GEOM_FRAME: geom frame)",
         "D_S x y z [N s/m]",
         "D_D x y z [kg/m]",
         "D_L x y z [kg/m]",
         "volume [m^3]",
     ),
 }
-NUMERIC_VERSION = 1.0
+NUMERIC_VERSION = 2.0
 HEADER = 4
 LINK_STRIDE = 3 + 6 + 3 + 3 + 3 + 1
 
@@ -79,6 +133,36 @@ JOINT_NAMES = ("joint1", "joint2", "joint3")
 
 class PlantError(ValueError):
     """A plant cannot be built as asked (unknown mode, bad option)."""
+
+
+register_mode(
+    HydroMode(
+        "paper",
+        fluid_model=False,
+        flags=FLAG_ADDED_MASS | FLAG_ADDED_MASS_VELOCITY | FLAG_DAMPING | FLAG_BUOYANCY,
+        colour="tab:blue",
+        description="exactly the analytic model's hydrodynamics (hydroarm.hydro)",
+    )
+)
+register_mode(
+    HydroMode(
+        "mujoco",
+        fluid_model=True,
+        flags=FLAG_ADDED_MASS | FLAG_BUOYANCY | FLAG_GEOM_FRAME,
+        colour="tab:orange",
+        description="MuJoCo's ellipsoid fluid model, plus added-mass inertia and buoyancy",
+    )
+)
+register_mode(
+    HydroMode(
+        "none",
+        fluid_model=False,
+        flags=0,
+        in_water=False,
+        colour="tab:green",
+        description="the rigid arm",
+    )
+)
 
 
 def models_dir() -> Path:
@@ -138,7 +222,8 @@ def build_spec(
         gravity: gravitational acceleration [m/s²] along −z.
     """
     if mode not in MODES:
-        raise PlantError(f"unknown hydrodynamics mode {mode!r}; choose one of {MODES}")
+        raise PlantError(f"unknown hydrodynamics mode {mode!r}; choose one of {MODES.names()}")
+    hydro_mode = MODES[mode]
     if not (timestep > 0.0 and math.isfinite(timestep)):
         raise PlantError(f"timestep must be > 0 s, got {timestep!r}")
     integrators = {
@@ -155,7 +240,7 @@ def build_spec(
     spec.option.integrator = integrators[integrator]
     spec.option.gravity = [0.0, 0.0, -gravity]
     spec.option.wind = list(water.current)
-    if mode == "mujoco":
+    if hydro_mode.fluid_model:
         spec.option.density = water.density
         spec.option.viscosity = water.viscosity
     else:
@@ -176,7 +261,7 @@ def build_spec(
         geom = spec.geom(f"{name}_geom")
         geom.size = [lk.radius, 0.5 * lk.length, 0.0]
         geom.pos = [0.5 * lk.length, 0.0, 0.0]
-        geom.fluid_ellipsoid = 1.0 if mode == "mujoco" else 0.0
+        geom.fluid_ellipsoid = 1.0 if hydro_mode.fluid_model else 0.0
         geom.fluid_coefs = ellipsoid_fluidcoef(lk.coefficients.drag_normal)
         spec.site(f"{name}_cob").pos = list(lk.cob)
 
@@ -203,7 +288,7 @@ def build_spec(
 
 
 def _link_hydro_for_mode(arm: ArmParams, water: Water, mode: Mode) -> list[hydro.LinkHydro]:
-    if mode == "none":
+    if not MODES[mode].in_water:
         water = Water.air()
     return [hydro.LinkHydro.of(lk, water) for lk in arm.links]
 
@@ -250,7 +335,7 @@ def build_model(
         model,
         _link_hydro_for_mode(arm, water, mode),
         mode=mode,
-        density=0.0 if mode == "none" else water.density,
+        density=water.density if MODES[mode].in_water else 0.0,
     )
     install_callback(backend=backend)
     return model
@@ -261,18 +346,20 @@ def write_hydro_numeric(
 ) -> None:
     """Store the hydrodynamic parameters in ``model``'s ``hydroarm_hydro`` numeric.
 
-    In ``mujoco`` mode the added mass written is MuJoCo's ellipsoid one
-    (``geom_fluid[6:12]`` times the density, geom frame), not the paper's.
+    With :data:`FLAG_GEOM_FRAME` (the ``mujoco`` mode) the added mass written is
+    MuJoCo's ellipsoid one (``geom_fluid[6:12]`` times the density, geom frame), not
+    the paper's.
     """
+    flags = MODES[mode].flags
     nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, NUMERIC_NAME)
     adr = model.numeric_adr[nid]
     data = np.zeros(HEADER + 3 * LINK_STRIDE)
-    data[:HEADER] = (NUMERIC_VERSION, _MODE_CODE[mode], density, 3)
+    data[:HEADER] = (NUMERIC_VERSION, float(flags), density, 3)
     for i, (name, h) in enumerate(zip(LINK_NAMES, links, strict=True)):
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
         site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{name}_cob")
         geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{name}_geom")
-        if mode == "mujoco":
+        if flags & FLAG_GEOM_FRAME:
             added = model.geom_fluid[geom, 6:12] * model.opt.density
         else:
             added = h.added_mass
@@ -290,7 +377,7 @@ def write_hydro_numeric(
 
 @dataclasses.dataclass(frozen=True)
 class _Layout:
-    mode: float
+    flags: int
     links: tuple[tuple[int, int, int, hydro.LinkHydro], ...]
     m_rows: np.ndarray
     m_cols: np.ndarray
@@ -308,8 +395,8 @@ def _layout(model: mujoco.MjModel) -> _Layout | None:
     if nid >= 0:
         adr, size = model.numeric_adr[nid], model.numeric_size[nid]
         data = np.array(model.numeric_data[adr : adr + size])
-        mode = float(data[1])
-        if data[0] == NUMERIC_VERSION and mode != 0.0:
+        flags = int(data[1])
+        if data[0] == NUMERIC_VERSION and flags != 0:
             links = []
             for i in range(int(data[3])):
                 rec = data[HEADER + i * LINK_STRIDE : HEADER + (i + 1) * LINK_STRIDE]
@@ -325,7 +412,7 @@ def _layout(model: mujoco.MjModel) -> _Layout | None:
                 links.append((int(rec[0]), int(rec[1]), int(rec[2]), h))
             rows = np.repeat(np.arange(model.nv), model.M_rownnz)
             cols = np.array(model.M_colind)
-            layout = _Layout(mode=mode, links=tuple(links), m_rows=rows, m_cols=cols)
+            layout = _Layout(flags=flags, links=tuple(links), m_rows=rows, m_cols=cols)
     _LAYOUTS[model] = layout
     return layout
 
@@ -340,7 +427,8 @@ def passive_python(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     layout = _layout(model)
     if layout is None:
         return
-    paper = layout.mode == _MODE_CODE["paper"]
+    flags = layout.flags
+    at_geom = bool(flags & FLAG_GEOM_FRAME)
     nv = model.nv
     qvel = data.qvel
     jacp, jacr = np.zeros((3, nv)), np.zeros((3, nv))
@@ -350,10 +438,10 @@ def passive_python(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     gravity = model.opt.gravity
     wind = model.opt.wind
     for body, site, geom, h in layout.links:
-        if paper:
-            pos, rot = data.site_xpos[site], data.site_xmat[site].reshape(3, 3)
-        else:
+        if at_geom:
             pos, rot = data.geom_xpos[geom], data.geom_xmat[geom].reshape(3, 3)
+        else:
+            pos, rot = data.site_xpos[site], data.site_xmat[site].reshape(3, 3)
         mujoco.mj_jac(model, data, jacp, jacr, pos, body)
         mujoco.mj_jacDot(model, data, jdp, jdr, pos, body)
         jl, jr = rot.T @ jacp, rot.T @ jacr
@@ -362,16 +450,20 @@ def passive_python(model: mujoco.MjModel, data: mujoco.MjData) -> None:
         acc_bias = rot.T @ (jdp @ qvel)  # point acceleration at q̈ = 0, local frame
         alpha_bias = rot.T @ (jdr @ qvel)
         a = h.added_mass
-        m_add += jl.T @ (a[:3, None] * jl) + jr.T @ (a[3:, None] * jr)
-        force, torque = hydro.added_mass_inertial(a, acc_bias - cross(w, u), alpha_bias)
-        if paper:
+        force, torque = np.zeros(3), np.zeros(3)
+        if flags & FLAG_ADDED_MASS:
+            m_add += jl.T @ (a[:3, None] * jl) + jr.T @ (a[3:, None] * jr)
+            force, torque = hydro.added_mass_inertial(a, acc_bias - cross(w, u), alpha_bias)
+        if flags & FLAG_ADDED_MASS_VELOCITY:
             f_co, n_co = hydro.added_mass_coriolis(a, u, w)
-            force = force + f_co + hydro.damping_force(h, u)
+            force = force + f_co
             torque = torque + n_co
+        if flags & FLAG_DAMPING:
+            force = force + hydro.damping_force(h, u)
         qfrc += jl.T @ force + jr.T @ torque
-        # buoyancy at the centre of buoyancy, world frame
-        mujoco.mj_jac(model, data, jacp, None, data.site_xpos[site], body)
-        qfrc += jacp.T @ hydro.buoyancy_force(h, gravity)
+        if flags & FLAG_BUOYANCY:  # at the centre of buoyancy, world frame
+            mujoco.mj_jac(model, data, jacp, None, data.site_xpos[site], body)
+            qfrc += jacp.T @ hydro.buoyancy_force(h, gravity)
     data.M[:] += m_add[layout.m_rows, layout.m_cols]
     mujoco.mj_factorM(model, data)
     data.qfrc_passive[:] += qfrc
@@ -421,12 +513,6 @@ def callback_suspended() -> Iterator[None]:
 
 
 # --- named readouts -------------------------------------------------------------------
-
-
-def joint_indices(model: mujoco.MjModel) -> np.ndarray:
-    """qpos/qvel addresses of joint1..joint3, (3,)."""
-    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
-    return np.array([model.jnt_qposadr[i] for i in ids])
 
 
 def set_state(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray, qd: np.ndarray) -> None:

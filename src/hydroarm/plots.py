@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from hydroarm import controllers  # noqa: E402
+from hydroarm import controllers, plant  # noqa: E402
 from hydroarm.compare import Comparison  # noqa: E402
 from hydroarm.outputs import atomic_path  # noqa: E402
 
@@ -26,7 +26,6 @@ def plot_comparison(comp: Comparison, path: str | os.PathLike[str]) -> None:
     """Joint angles of the analytic model and each plant mode, and their divergence."""
     modes = list(comp.plant)
     fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
-    colours = {"paper": "tab:blue", "mujoco": "tab:orange", "none": "tab:green"}
     for j in range(3):
         ax = axes[j]
         ax.plot(comp.time, comp.analytic[:, j], "k-", lw=2.5, alpha=0.4, label="analytic (RK4)")
@@ -35,7 +34,7 @@ def plot_comparison(comp: Comparison, path: str | os.PathLike[str]) -> None:
                 comp.time,
                 comp.plant[mode][:, j],
                 "--",
-                color=colours.get(mode),
+                color=plant.MODES[mode].colour,
                 lw=1.2,
                 label=f"plant, {mode}",
             )
@@ -45,7 +44,7 @@ def plot_comparison(comp: Comparison, path: str | os.PathLike[str]) -> None:
     ax = axes[3]
     for mode in modes:
         div = np.maximum(comp.divergence(mode), 1e-17)
-        ax.semilogy(comp.time, div, color=colours.get(mode), label=mode)
+        ax.semilogy(comp.time, div, color=plant.MODES[mode].colour, label=mode)
     ax.set_ylabel("max |q_plant − q_analytic| [rad]")
     ax.set_xlabel("time [s]")
     ax.grid(alpha=0.3, which="both")

@@ -38,6 +38,10 @@ class Registry(dict[str, T], Generic[T]):
         self[name] = entry
         return entry
 
+    def remove(self, name: str) -> None:
+        """Remove the entry ``name`` if present (tests that add their own)."""
+        self.pop(name, None)
+
     def get_entry(self, name: str) -> T:
         """The entry ``name``.
 

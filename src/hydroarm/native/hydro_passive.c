@@ -3,14 +3,15 @@
 // A C translation of hydroarm.plant.passive_python, the readable reference: the two
 // must agree to rounding. Installed process-wide with mujoco.set_mjcb_passive (a ctypes
 // function pointer), it runs for every model and mjData in the process and does nothing
-// for models without a valid `hydroarm_hydro` numeric or in mode 0 (none).
+// for models without a valid `hydroarm_hydro` numeric or with no flag set (mode none).
+// What it adds is read from the numeric's flags (hydroarm.plant.FLAGS), not a mode.
 //
 // Every parameter is read from the model at each call (the numeric, opt.wind,
 // opt.gravity), scratch memory comes from the mjData stack, and there is no mutable
 // global state: models with different parameters and mujoco.rollout threads are safe.
 //
 // Layout of the numeric (see hydroarm.plant.NUMERIC_LAYOUT):
-//   header: version (1), mode (0 none, 1 paper, 2 mujoco), density, nlinks
+//   header: version (2), flags (HYDRO_FLAG_*; 0 inactive), density, nlinks
 //   per link (19): body id, cob site id, geom id, added mass (6, diagonal: x y z then
 //   rx ry rz), D_S (3), D_D (3), D_L (3), volume.
 
@@ -27,8 +28,15 @@
 
 #define HYDRO_HEADER 4
 #define HYDRO_STRIDE 19
-#define HYDRO_VERSION 1.0
-#define HYDRO_MODE_PAPER 1.0
+#define HYDRO_VERSION 2.0
+
+// the terms added, bits of the header's flags: the same values as hydroarm.plant.FLAGS
+#define HYDRO_FLAG_ADDED_MASS 1           // added-mass inertia in M, its acceleration bias
+#define HYDRO_FLAG_ADDED_MASS_VELOCITY 2  // velocity products of added mass (Munk moment)
+#define HYDRO_FLAG_DAMPING 4              // skin friction, drag and lift
+#define HYDRO_FLAG_BUOYANCY 8             // buoyancy at the centre of buoyancy
+#define HYDRO_FLAG_GEOM_FRAME 16          // at the geom frame (else the cob site frame)
+#define HYDRO_FLAG_ALL 31
 
 static const char kNumericName[] = "hydroarm_hydro";
 
@@ -80,7 +88,8 @@ static const mjtNum* hydro_record(const mjModel* m, int* nlinks) {
   }
   const mjtNum* h = m->numeric_data + m->numeric_adr[id];
   int size = m->numeric_size[id];
-  if (size < HYDRO_HEADER || h[0] != HYDRO_VERSION || h[1] == 0.0) {
+  if (size < HYDRO_HEADER || h[0] != HYDRO_VERSION || !(h[1] > 0.0 && h[1] <= HYDRO_FLAG_ALL) ||
+      h[1] != floor(h[1])) {
     return NULL;
   }
   mjtNum n = h[3];
@@ -99,7 +108,7 @@ static const mjtNum* hydro_record(const mjModel* m, int* nlinks) {
 }
 
 // 0 if the model carries an active, well-formed hydroarm numeric; -1 otherwise
-// (absent, mode none, wrong version, bad size or out-of-range ids).
+// (absent, no flags (mode none), wrong version, bad size or out-of-range ids).
 HYDROARM_API int hydroarm_active(const mjModel* m) {
   int nlinks = 0;
   return hydro_record(m, &nlinks) ? 0 : -1;
@@ -112,7 +121,8 @@ HYDROARM_API void hydroarm_passive(const mjModel* m, mjData* d) {
   if (!h) {
     return;
   }
-  const int paper = h[1] == HYDRO_MODE_PAPER;
+  const int flags = (int)h[1];
+  const int at_geom = flags & HYDRO_FLAG_GEOM_FRAME;
   const mjtNum density = h[2];
   const int nv = m->nv;
   const mjtNum* qvel = d->qvel;
@@ -138,8 +148,8 @@ HYDROARM_API void hydroarm_passive(const mjModel* m, mjData* d) {
     const mjtNum* dl = rec + 15;  // lift (3)
     const mjtNum volume = rec[18];
 
-    const mjtNum* pos = paper ? d->site_xpos + 3 * site : d->geom_xpos + 3 * geom;
-    const mjtNum* R = paper ? d->site_xmat + 9 * site : d->geom_xmat + 9 * geom;
+    const mjtNum* pos = at_geom ? d->geom_xpos + 3 * geom : d->site_xpos + 3 * site;
+    const mjtNum* R = at_geom ? d->geom_xmat + 9 * geom : d->site_xmat + 9 * site;
 
     mj_jac(m, d, jacp, jacr, pos, body);
     mj_jacDot(m, d, jdp, jdr, pos, body);
@@ -159,32 +169,35 @@ HYDROARM_API void hydroarm_passive(const mjModel* m, mjData* d) {
     jac_vec(tmp, jdr, qvel, nv);
     rot_t_vec(alpha, R, tmp);
 
-    // added mass into the inertia: M += jl^T A_v jl + jr^T A_w jr on M's sparsity
-    for (int row = 0; row < nv; row++) {
-      const int adr = m->M_rowadr[row], nnz = m->M_rownnz[row];
-      for (int e = 0; e < nnz; e++) {
-        const int col = m->M_colind[adr + e];
-        mjtNum s = 0;
-        for (int k = 0; k < 3; k++) {
-          s += jl[k * nv + row] * (a[k] * jl[k * nv + col]);
+    mjtNum force[3] = {0, 0, 0}, torque[3] = {0, 0, 0};
+    if (flags & HYDRO_FLAG_ADDED_MASS) {
+      // added mass into the inertia: M += jl^T A_v jl + jr^T A_w jr on M's sparsity
+      for (int row = 0; row < nv; row++) {
+        const int adr = m->M_rowadr[row], nnz = m->M_rownnz[row];
+        for (int e = 0; e < nnz; e++) {
+          const int col = m->M_colind[adr + e];
+          mjtNum s = 0;
+          for (int k = 0; k < 3; k++) {
+            s += jl[k * nv + row] * (a[k] * jl[k * nv + col]);
+          }
+          for (int k = 0; k < 3; k++) {
+            s += jr[k * nv + row] * (a[3 + k] * jr[k * nv + col]);
+          }
+          d->M[adr + e] += s;
         }
-        for (int k = 0; k < 3; k++) {
-          s += jr[k * nv + row] * (a[3 + k] * jr[k * nv + col]);
-        }
-        d->M[adr + e] += s;
+      }
+  
+      // acceleration bias of added mass: -A_v (acc - w x u), -A_w alpha
+      mjtNum wxu[3];
+      cross3(wxu, w, u);
+      for (int k = 0; k < 3; k++) {
+        force[k] = -a[k] * (acc[k] - wxu[k]);
+        torque[k] = -a[3 + k] * alpha[k];
       }
     }
 
-    // acceleration bias of added mass: -A_v (acc - w x u), -A_w alpha
-    mjtNum wxu[3], force[3], torque[3];
-    cross3(wxu, w, u);
-    for (int k = 0; k < 3; k++) {
-      force[k] = -a[k] * (acc[k] - wxu[k]);
-      torque[k] = -a[3 + k] * alpha[k];
-    }
-
-    if (paper) {
-      // velocity products (Munk moment included), skin friction, drag and lift
+    if (flags & HYDRO_FLAG_ADDED_MASS_VELOCITY) {
+      // velocity products (Munk moment included)
       mjtNum p[3], hw[3], wxp[3], wxh[3], uxp[3];
       for (int k = 0; k < 3; k++) {
         p[k] = a[k] * u[k];
@@ -194,9 +207,14 @@ HYDROARM_API void hydroarm_passive(const mjModel* m, mjData* d) {
       cross3(wxh, w, hw);
       cross3(uxp, u, p);
       for (int k = 0; k < 3; k++) {
-        mjtNum damping = -(ds[k] * u[k] + (dd[k] + dl[k]) * fabs(u[k]) * u[k]);
-        force[k] = force[k] - wxp[k] + damping;
+        force[k] = force[k] - wxp[k];
         torque[k] = torque[k] + (-wxh[k] - uxp[k]);
+      }
+    }
+    if (flags & HYDRO_FLAG_DAMPING) {
+      // skin friction, drag and lift
+      for (int k = 0; k < 3; k++) {
+        force[k] = force[k] - (ds[k] * u[k] + (dd[k] + dl[k]) * fabs(u[k]) * u[k]);
       }
     }
     add_jac_t_vec(qfrc, jl, force, nv);
@@ -204,7 +222,10 @@ HYDROARM_API void hydroarm_passive(const mjModel* m, mjData* d) {
 
     // buoyancy b = -rho V g at the centre of buoyancy c, world frame: the Jacobian of c
     // is jacp - [c - pos]x jacr, so its joint force is jacp^T b + jacr^T ((c - pos) x b)
-    // (the reference calls mj_jac at c; in paper mode pos is c and the moment is zero)
+    // (the reference calls mj_jac at c; at the site frame pos is c and the moment is zero)
+    if (!(flags & HYDRO_FLAG_BUOYANCY)) {
+      continue;
+    }
     const mjtNum* cob = d->site_xpos + 3 * site;
     mjtNum buoy[3], arm[3], moment[3];
     for (int k = 0; k < 3; k++) {
