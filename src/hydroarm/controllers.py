@@ -67,6 +67,7 @@ from hydroarm.observer import (
     table2_gains,
 )
 from hydroarm.params import ParameterError, Payload, Water
+from hydroarm.registry import Registry
 
 if TYPE_CHECKING:  # the builders take an experiment; config imports this module
     from hydroarm.config import Experiment
@@ -673,7 +674,7 @@ class ControllerEntry:
 
 
 #: name → entry, in registration order (the order of figures, reports and task files).
-CONTROLLERS: dict[str, ControllerEntry] = {}
+CONTROLLERS: Registry[ControllerEntry] = Registry("controller")
 
 
 def register(
@@ -698,11 +699,7 @@ def register(
     """
 
     def decorator(build: Callable[[Experiment], Policy]) -> Callable[[Experiment], Policy]:
-        if not name.isidentifier():
-            raise ParameterError(f"controller name {name!r} must be a plain identifier")
-        if name in CONTROLLERS:
-            raise ParameterError(f"controller {name!r} is already registered")
-        CONTROLLERS[name] = ControllerEntry(name, gains, build, label, colour, tuple(tunable))
+        CONTROLLERS.add(name, ControllerEntry(name, gains, build, label, colour, tuple(tunable)))
         return build
 
     return decorator
@@ -710,26 +707,17 @@ def register(
 
 def unregister(name: str) -> None:
     """Remove controller ``name`` from the registry (tests of added controllers)."""
-    CONTROLLERS.pop(name, None)
+    CONTROLLERS.remove(name)
 
 
 def get(name: str) -> ControllerEntry:
-    """The entry of controller ``name``.
-
-    Raises:
-        ParameterError: no such controller (the message lists the registered ones).
-    """
-    try:
-        return CONTROLLERS[name]
-    except KeyError:
-        raise ParameterError(
-            f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}"
-        ) from None
+    """The entry of controller ``name`` (a ParameterError listing the others if none)."""
+    return CONTROLLERS.get_entry(name)
 
 
 def names() -> tuple[str, ...]:
     """The registered controllers' names, in registration order."""
-    return tuple(CONTROLLERS)
+    return CONTROLLERS.names()
 
 
 #: The paper's two controllers (the names the reproduction report compares).

@@ -19,10 +19,11 @@ import dataclasses
 from collections.abc import Callable, Mapping
 from typing import Protocol
 
+import mujoco
 import numpy as np
 from dm_control.rl.control import PhysicsError
 
-from hydroarm import kinematics
+from hydroarm import kinematics, plant
 from hydroarm._checks import NonFiniteError
 from hydroarm.config import EnvConfig
 from hydroarm.suite.tracking import build_environment
@@ -219,7 +220,7 @@ def run_episode(
             rec = np.vstack([rec, last_row[None]])
         k = min(len(v) for v in ctl.values())
         ctl = {key: v[:k] for key, v in ctl.items()}
-        partial = _assemble(config, task, rec, ctl)
+        partial = _assemble(config, task, model, rec, ctl)
         raise DivergedError(
             f"diverged at t = {diverged.time:.3f} s: {diverged.cause}",
             time=diverged.time,
@@ -227,7 +228,7 @@ def run_episode(
             episode=partial,
             model=model,
         ) from diverged.__cause__
-    return _assemble(config, task, rec, ctl), model
+    return _assemble(config, task, model, rec, ctl), model
 
 
 def _check_plant(physics: object) -> None:
@@ -256,17 +257,20 @@ def _finite_rows(rec: np.ndarray) -> int:
 
 
 def _assemble(
-    config: EnvConfig, task: object, rec: np.ndarray, ctl: dict[str, list[np.ndarray]]
+    config: EnvConfig,
+    task: object,
+    model: mujoco.MjModel,
+    rec: np.ndarray,
+    ctl: dict[str, list[np.ndarray]],
 ) -> Episode:
     """The :class:`Episode` of the plant's records and the controller's lists."""
-    nq, nv = 3, 3
+    nq, nv = model.nq, model.nv
     t = rec[:, 0]
     q = rec[:, 1 : 1 + nq]
     qd = rec[:, 1 + nq : 1 + nq + nv]
     sens = rec[:, 1 + nq + nv :]
-    # sensors of arm.xml: jointpos ×3, jointvel ×3, tool framepos, actuatorfrc ×3
-    p = sens[:, 6:9]
-    torque = sens[:, 9:12]
+    p = sens[:, plant.sensor_columns(model, plant.TOOL_SENSOR)]
+    torque = sens[:, plant.sensor_columns(model, *plant.TORQUE_SENSORS)]
     ref = task.reference  # type: ignore[attr-defined]
     p_des = np.array([ref.traj.sample(min(ti, config.duration))[0] for ti in t]).reshape(-1, 3)
     # the joint reference's positions: the same inverse kinematics, all samples at once
@@ -299,13 +303,3 @@ def _assemble(
         motor=motor,
         **ctl_arr,
     )
-
-
-def task_error(episode: Episode) -> np.ndarray:
-    """(N, 3) desired − actual tool-tip position [m]."""
-    return episode.p_des - episode.p
-
-
-def tool_positions(arm: object, q: np.ndarray) -> np.ndarray:
-    """(N, 3) forward kinematics of each row of q (N, 3)."""
-    return np.array([kinematics.forward(arm, qi) for qi in q])

@@ -297,8 +297,3 @@ def _write_video(
     panes = [np.concatenate([p, np.repeat(p[-1:], n - len(p), axis=0)]) for p in panes]
     frames = np.concatenate(panes, axis=2) if len(panes) > 1 else panes[0]
     video.write_video(path, frames)
-
-
-def replace_gains(exp: Experiment, **changes: object) -> Experiment:
-    """A copy of ``exp`` with fields replaced (``mrc=...``, ``env=...``)."""
-    return dataclasses.replace(exp, **changes)

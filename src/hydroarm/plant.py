@@ -129,6 +129,9 @@ LINK_STRIDE = 3 + 6 + 3 + 3 + 3 + 1
 
 LINK_NAMES = ("link1", "link2", "link3")
 JOINT_NAMES = ("joint1", "joint2", "joint3")
+#: arm.xml's sensors: the tool tip's position (3) and each joint's actuator torque.
+TOOL_SENSOR = "tool_pos"
+TORQUE_SENSORS = ("joint1_torque", "joint2_torque", "joint3_torque")
 
 
 class PlantError(ValueError):
@@ -513,6 +516,22 @@ def callback_suspended() -> Iterator[None]:
 
 
 # --- named readouts -------------------------------------------------------------------
+
+
+def sensor_columns(model: mujoco.MjModel, *names: str) -> np.ndarray:
+    """The ``sensordata`` indices of the sensors ``names``, concatenated in order.
+
+    Raises:
+        PlantError: the model has no sensor of one of the names.
+    """
+    columns = []
+    for name in names:
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+        if sid < 0:
+            raise PlantError(f"the model has no sensor {name!r}")
+        adr = int(model.sensor_adr[sid])
+        columns.extend(range(adr, adr + int(model.sensor_dim[sid])))
+    return np.array(columns, dtype=int)
 
 
 def set_state(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray, qd: np.ndarray) -> None:

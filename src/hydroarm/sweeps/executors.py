@@ -147,7 +147,7 @@ class LocalExecutor(Executor):
                         self._pool = self._new_pool()
                         for j in redo:
                             if attempts[j] > 1:
-                                yield items[j], _WorkerDied()
+                                yield items[j], WorkerDied()
                             else:
                                 pending[self._pool.submit(fn, items[j])] = j
                         break
@@ -182,7 +182,7 @@ class LocalExecutor(Executor):
                 proc.join(timeout=5.0)
 
 
-class _WorkerDied:
+class WorkerDied:
     """Marker result: the worker process died (twice) on this item."""
 
     def __init__(self, reason: str = "the worker process died") -> None:
@@ -238,7 +238,7 @@ class RayExecutor(Executor):
                     try:
                         res = ray.get(ref)
                     except ray.exceptions.RayError as exc:
-                        res = _WorkerDied(repr(exc))
+                        res = WorkerDied(repr(exc))
                     yield items[i], res
         finally:
             for ref in refs:

@@ -12,7 +12,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from hydroarm.sweeps.executors import Executor, _WorkerDied, run_task
+from hydroarm.sweeps.executors import Executor, WorkerDied, run_task
 from hydroarm.sweeps.spec import (
     STATUSES,
     EpisodeTask,
@@ -344,7 +344,7 @@ def run_sweep(
         if on_total is not None:
             on_total(len(todo))
         for task, res in executor.imap_unordered(run_task, todo):
-            if isinstance(res, _WorkerDied):
+            if isinstance(res, WorkerDied):
                 res = {
                     "status": "failed",
                     "reason": res.reason,
