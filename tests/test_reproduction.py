@@ -144,9 +144,15 @@ def test_held_out_reading_names_the_rows_that_miss_the_target() -> None:
         ("payload 0 kg", {"mrc": [ok, bad], "matched": [ok, ok]}),
         ("payload 5 kg", {"mrc": [ok, ok], "matched": [_outcome(task_rms_after=0.12)] * 2}),
     ]
-    stab = {"inertia_range": (0.75, 2.3), "mujoco_inertia_ratio": np.array([0.75, 0.83, 0.73])}
+    stab = {
+        "inertia_range": (0.67, 2.6),
+        "inertia_range_now": (0.75, 2.3),
+        "mujoco_inertia_ratio": np.array([0.75, 0.83, 0.73]),
+        "current_radius": {(1.0, 0.0): 0.93, (1.0, 90.0): 0.91},
+    }
     text = " ".join(reproduction._held_out_reading(rows, stab))
     assert "payload 0 kg (1 of 2 seeds, worst 0.4 m)" in text
     assert "payload 5 kg (" not in text
-    assert "between 0.75 and 2.30" in text and "(0.75, 0.83, 0.73)" in text
+    assert "0.67–2.60" in text and "0.75–2.30" in text and "(0.75, 0.83, 0.73)" in text
+    assert "stays above the first" in text and "0.910–0.930" in text
     assert "4.0–4.0 times" in text and "better of the two in: payload 0 kg" in text

@@ -640,6 +640,11 @@ def generate(
     finally:
         run.close()
     stab = stability.summary()
+    stab["current_radius"] = {
+        (speed, beta): stability.current_radius(speed, beta)
+        for speed in HELD_OUT_CURRENTS
+        for beta in HELD_OUT_DIRECTIONS
+    }
     payload = work["line_disturbed"].env.payload
     if figures is not None:
         _payload_figure(working, payload, figures / "payload_estimate.png")
@@ -886,7 +891,7 @@ def generate(
 
 def _working_notes(working: dict[str, dict[str, Outcome]]) -> list[str]:
     """Why the §4.2 claims that fail for the working design's MRC fail, from its runs."""
-    dist = [working[f"{t}_disturbed"]["mrc"] for t in ("line", "circle")]
+    dist = [working[f"{t}_disturbed"][MRC] for t in ("line", "circle")]
     notes = []
     if all(o.saturated_before == 0 for o in dist):
         notes.append(
@@ -963,9 +968,44 @@ def _held_out_reading(rows: list[tuple[str, dict[str, list[Outcome]]]], stab: di
         n_bad = sum(1 for o in per["mrc"] if o.diverged or o.task_rms_after > limit)
         if n_bad:
             bad.append(f"{label} ({n_bad} of {len(per['mrc'])} seeds, worst {_fmt(worst)} m)")
+    lines = [
+        "**Reading.** The MRC stays within the disturbed target "
+        f"({limit:g} m) everywhere except: " + "; ".join(bad) + "."
+        if bad
+        else f"**Reading.** The MRC stays within the disturbed target ({limit:g} m) in every row.",
+        "",
+    ]
     lo, hi = stab["inertia_range"]
-    ratio = ", ".join(f"{x:.2f}" for x in stab["mujoco_inertia_ratio"])
-    pid_note = ""
+    lo_now, hi_now = stab["inertia_range_now"]
+    ratio = stab["mujoco_inertia_ratio"]
+    inside = lo < float(np.min(ratio))
+    lines += [
+        "MuJoCo's ellipsoid fluid model gives the links less added mass than the analytic "
+        "cylinders of the controller's model: at the line's start the `mujoco`-mode "
+        f"plant's joint inertia is ({', '.join(f'{x:.2f}' for x in ratio)}) of the "
+        "model's (diagonal). The linear closed loop (section 5) tolerates plant inertias "
+        f"of {lo:.2f}–{hi:.2f} of the model's with the law on the predicted state, and "
+        f"{lo_now:.2f}–{hi_now:.2f} with the law on the state now; the unloaded arm, "
+        "with the 10 % uncertainty drawn light, falls below the second bound (it rings "
+        "up to the motor limit: `tests/test_working_design.py`) and "
+        + ("stays above the first." if inside else "below the first too.")
+        + " The payload estimate cannot absorb a lighter arm (it is bounded at ≥ 0 kg).",
+        "",
+    ]
+    currents = stab.get("current_radius", {})
+    if bad and currents:
+        values = list(currents.values())
+        lines += [
+            "The strong cross-current rows are not explained by that analysis: with the "
+            "current's own linearised drag and added-mass terms in the plant (the "
+            "analytic model, 10 kg identified), the loop's spectral radius at the line's "
+            f"start stays {min(values):.3f}–{max(values):.3f} for every speed and "
+            "direction of the table (`hydroarm.stability.current_radius`). What differs "
+            "is MuJoCo's fluid model itself (its lift and added-mass forces in a current "
+            "are not the analytic ones) along the whole path; this is measured here, "
+            "not yet understood.",
+            "",
+        ]
     if rows and "matched" in rows[0][1]:
         ratios, better = [], []
         for label, per in rows:
@@ -976,33 +1016,14 @@ def _held_out_reading(rows: list[tuple[str, dict[str, list[Outcome]]]], stab: di
             elif q < m:
                 better.append(label)
         if ratios:
-            pid_note = (
-                f" Where the MRC holds, the matched PID's mean error is {min(ratios):.1f}–"
+            lines += [
+                f"Where the MRC holds, the matched PID's mean error is {min(ratios):.1f}–"
                 f"{max(ratios):.1f} times the MRC's"
                 + (f"; it is the better of the two in: {', '.join(better)}" if better else "")
-                + "."
-            )
-    text = (
-        "**Reading.** The MRC stays within the disturbed target "
-        f"({limit:g} m) everywhere except: " + "; ".join(bad) + "."
-        if bad
-        else f"**Reading.** The MRC stays within the disturbed target ({limit:g} m) in every row."
-    )
-    return [
-        text,
-        "",
-        "Why, measured: MuJoCo's ellipsoid fluid model gives the links less added mass "
-        "than the analytic cylinders of the controller's model: at the line's start the "
-        f"`mujoco`-mode plant's joint inertia is ({ratio}) of the model's (diagonal). "
-        "The linear closed loop of section 5 stays stable only for plant inertias "
-        f"between {lo:.2f} and {hi:.2f} of the model's. Without a payload (whose inertia "
-        "both share) and with the 10 % uncertainty drawn light, the plant falls below "
-        "that bound and the loop rings up to the motor limit; with a payload the ratio "
-        "moves towards 1. The payload estimate cannot absorb a *lighter* arm (it is "
-        "bounded at ≥ 0 kg). The strong cross-currents act the same way through the "
-        "fluid model's added mass and lift." + pid_note,
-        "",
-    ]
+                + ".",
+                "",
+            ]
+    return lines
 
 
 def _held_out_section(

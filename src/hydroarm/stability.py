@@ -839,6 +839,34 @@ def largest_payload(
     return _boundary(rho, 0.0, upper, tol=1e-3)
 
 
+def current_radius(
+    speed: float,
+    sideslip: float,
+    *,
+    attack: float = 45.0,
+    payload: float = 10.0,
+    q0: np.ndarray | None = None,
+    settings: LoopSettings | None = None,
+) -> float:
+    """ρ with a current in the plant only: its linearised drag and added-mass terms.
+
+    The plant is the analytic model in a current of ``speed`` [m/s] at ``sideslip``
+    and ``attack`` [deg] with a ``payload`` [kg] (identified: the controller's model
+    carries it too, in still water), linearised at q0 (default the line's start).
+    """
+    settings = LoopSettings(predict_law=True) if settings is None else settings
+    arm = ArmParams.paper()
+    if payload > 0.0:
+        arm = dataclasses.replace(arm, payload=Payload(float(payload)))
+    q0 = line_start() if q0 is None else np.asarray(q0, dtype=float)
+    water = Water().with_current(
+        speed, sideslip=math.radians(sideslip), attack=math.radians(attack)
+    )
+    plant = Linearisation.of(AnalyticModel(arm, water), q0)
+    model = Linearisation.of(AnalyticModel(arm, Water()), q0)
+    return loop_matrix(plant, model, settings).radius
+
+
 def plant_inertia_ratio(q0: np.ndarray | None = None) -> np.ndarray:
     """Diagonal of the ``mujoco``-mode plant's joint inertia over the model's (3,).
 
