@@ -134,7 +134,7 @@ def _changed_everywhere() -> Experiment:
         substeps=3,
         pid_anti_windup=True,
         observer_init="reference",
-        observer_integrator="mujoco",
+        observer_integrator="analytic",
         observer="pd",
         observer_gains="table2",
         observer_bandwidth=5.5,

@@ -533,8 +533,11 @@ class ControllerOptions:
         substeps: RK4 steps of the observer per control period.
         pid_anti_windup: conditional integration in the PID.
         observer_init: where the estimate starts, "measurement" or "reference".
-        observer_integrator: "analytic" (RK4 of the analytic model, the default) or
-            "mujoco" (MuJoCo's RK4 on the same equations, at native speed).
+        observer_integrator: where the controller's model is evaluated: "mujoco" (the
+            default: the observer's RK4 and the law's M and bias on a ``paper``-mode
+            MuJoCo model of the nominal arm, the analytic model's equations at native
+            speed, held equal to it by the tests) or "analytic" (the analytic
+            Newton–Euler model itself, the reference; the literal reading's choice).
         observer: "pd" (the paper's continuous PD observer, discretised as in
             :class:`~hydroarm.observer.PDObserver`) or "predictor" (the working
             design, :class:`~hydroarm.observer.PredictorObserver`; then
@@ -565,7 +568,7 @@ class ControllerOptions:
     substeps: int = 5
     pid_anti_windup: bool = False
     observer_init: ObserverInit = "measurement"
-    observer_integrator: Integrator = "analytic"
+    observer_integrator: Integrator = "mujoco"
     observer: ObserverKind = "predictor"
     observer_gains: ObserverDesign = "bandwidth"
     observer_bandwidth: float = 8.0
@@ -591,6 +594,7 @@ class ControllerOptions:
             invert_actuator_lag=False,
             payload_adaptation=False,
             predict_law=False,
+            observer_integrator="analytic",
         )
 
     def __post_init__(self) -> None:
@@ -627,15 +631,17 @@ class ControllerOptions:
 
 
 class Policy(Protocol):
-    """What a controller is to the episode runner: a policy on observations."""
+    """A controller: joint torque commands from observations only (the episode runner's view)."""
 
     def reset(self, obs: Mapping[str, Any]) -> None:
-        """Start at the first sample."""
-        ...
+        """Start an episode at the first observation."""
 
     def __call__(self, obs: Mapping[str, Any]) -> np.ndarray:
-        """The joint torque command (3,) [N·m] for this sample."""
-        ...
+        """Desired joint torques (3,) [N·m] for this observation."""
+
+    @property
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """The controller's estimate (q̂ [rad], q̂̇ [rad/s]), each (3,), of the last command."""
 
 
 @dataclass(frozen=True)
