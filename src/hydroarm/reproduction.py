@@ -963,9 +963,9 @@ def _held_out_reading(rows: list[tuple[str, dict[str, list[Outcome]]]], stab: di
     limit = TARGETS["disturbed_rms"]
     bad = []
     for label, per in rows:
-        vals = [o.task_rms_after for o in per["mrc"] if not o.diverged]
+        vals = [o.task_rms_after for o in per[MRC] if not o.diverged]
         worst = max(vals) if vals else float("nan")
-        n_bad = sum(1 for o in per["mrc"] if o.diverged or o.task_rms_after > limit)
+        n_bad = sum(1 for o in per[MRC] if o.diverged or o.task_rms_after > limit)
         if n_bad:
             bad.append(f"{label} ({n_bad} of {len(per['mrc'])} seeds, worst {_fmt(worst)} m)")
     lines = [
@@ -1009,7 +1009,7 @@ def _held_out_reading(rows: list[tuple[str, dict[str, list[Outcome]]]], stab: di
     if rows and "matched" in rows[0][1]:
         ratios, better = [], []
         for label, per in rows:
-            m = np.mean([o.task_rms_after for o in per["mrc"]])
+            m = np.mean([o.task_rms_after for o in per[MRC]])
             q = np.mean([o.task_rms_after for o in per["matched"]])
             if m <= limit:
                 ratios.append(q / m)
