@@ -23,9 +23,9 @@ interleaved repeats (the least disturbed by other load).
     the task (driver, sensor, reference, reward), the environment build, and the
     rest (dm_control's loop, the episode's bookkeeping and record arrays).
 
-The project's targets: (a)/(b) ≤ 2 originally; ≤ 3 for the working design (whose
-predictor integrates the model through the latency) — with the MuJoCo-integrated
-observer (a') if not with the analytic one. The figures say whether they are met.
+The targets: (a)/(b) ≤ 3 for the working design (issue 8) and ≤ 2 for both
+controllers with the controller's model on MuJoCo (issue 10); the analytic model (a')
+is measured beside it. The figures say whether they are met.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ from hydroarm import episode, experiment, native, taskfile
 from hydroarm.suite import ArmPhysics, TrackingTask, build_environment
 
 TASK = ROOT / "tasks" / "line_ideal.toml"
-TARGET = 3.0
+TARGET = 2.0
 
 
 class Clock:
@@ -83,11 +83,11 @@ class TimedPolicy:
         return self._policy.estimate
 
 
-def episode_run(exp: taskfile.Experiment) -> Callable[[], None]:
-    """(a) One full episode, uninstrumented."""
+def episode_run(exp: taskfile.Experiment, controller: str = "mrc") -> Callable[[], None]:
+    """(a) One full episode of ``controller``, uninstrumented."""
 
     def run() -> None:
-        episode.run_episode(exp.env, experiment.make_policy(exp, "mrc"))
+        episode.run_episode(exp.env, experiment.make_policy(exp, controller))
 
     return run
 
@@ -174,21 +174,22 @@ def main() -> int:
         raise RuntimeError(f"expected {periods} control periods, got {len(ep.motor_command)}")
     backend = "native" if native.available() else "Python (native unavailable)"
 
-    fast = dataclasses.replace(
-        exp, options=dataclasses.replace(exp.options, observer_integrator="mujoco")
+    analytic = dataclasses.replace(
+        exp, options=dataclasses.replace(exp.options, observer_integrator="analytic")
     )
     clocks: list[Clock] = []
     best = interleaved(
         {
             "episode": episode_run(exp),
-            "episode_mujoco_observer": episode_run(fast),
+            "episode_analytic": episode_run(analytic),
+            "episode_pid": episode_run(exp, "pid"),
             "bare": bare_plant_run(exp, ep.motor_command),
             "instrumented": instrumented_run(exp, clocks),
         },
         repeats,
     )
     t_ep, t_bare = best["episode"], best["bare"]
-    t_fast = best["episode_mujoco_observer"]
+    t_analytic, t_pid = best["episode_analytic"], best["episode_pid"]
     # the breakdown of the least disturbed instrumented run (warm-up excluded)
     clock = min(clocks[1:], key=lambda c: c.total["episode"]).total
     t_inst = clock["episode"]
@@ -223,16 +224,15 @@ def main() -> int:
         f"| (a) closed-loop episode (`run_episode`, build included) | {t_ep:.3f} | {rtf:.1f} |",
         f"| (b) bare plant, `mj_step` × {nstep} per period, {periods} periods | {t_bare:.3f} "
         f"| {env.duration / t_bare:.1f} |",
-        f'| (a\') episode, observer integrated by MuJoCo (`observer_integrator = "mujoco"`) '
-        f"| {t_fast:.3f} | {env.duration / t_fast:.1f} |",
+        f'| (a\') the same with the analytic model (`observer_integrator = "analytic"`) '
+        f"| {t_analytic:.3f} | {env.duration / t_analytic:.1f} |",
+        f"| (a'') the PID on the same observer and drive (shipped settings) | {t_pid:.3f} "
+        f"| {env.duration / t_pid:.1f} |",
         "",
-        f"Ratio (a')/(b): **{t_fast / t_bare:.1f}** (target ≤ {TARGET:g}: "
-        f"{'met' if t_fast / t_bare <= TARGET else 'not met'}): the same RK4 on the same "
-        "equations (tests hold the two observers equal to 1e-10 rad), run natively.",
-        "",
-        f"Ratio (a)/(b): **{ratio:.1f}** (target ≤ {TARGET:g}: "
-        f"{'met' if ratio <= TARGET else 'not met'}); without the environment build "
-        f"{ratio_loop:.1f}. Real-time factor = simulated s / wall s.",
+        f"Ratio (a)/(b): **{ratio:.2f}**, PID (a'')/(b): **{t_pid / t_bare:.2f}** (target "
+        f"≤ {TARGET:g}: {'met' if max(ratio, t_pid / t_bare) <= TARGET else 'not met'}); "
+        f"without the environment build {ratio_loop:.2f}. With the analytic model "
+        f"(a')/(b): {t_analytic / t_bare:.1f}. Real-time factor = simulated s / wall s.",
         "",
         "### (c) Where the episode's time goes (instrumented run)",
         "",
@@ -254,7 +254,8 @@ def main() -> int:
         f"episode / bare plant (a)/(b): {ratio:.2f} (target <= {TARGET:g}: "
         f"{'met' if ratio <= TARGET else 'not met'})",
         f"episode without build / bare plant: {ratio_loop:.2f}",
-        f"episode with the MuJoCo-integrated observer / bare plant: {t_fast / t_bare:.2f}",
+        f"PID episode / bare plant: {t_pid / t_bare:.2f}",
+        f"episode with the analytic model / bare plant: {t_analytic / t_bare:.2f}",
         f"real-time factor of the episode (simulated s / wall s): {rtf:.2f}",
         f"real-time factor of the bare plant: {env.duration / t_bare:.2f}",
         f"policy / episode: {t_policy / t_inst:.3f}",
