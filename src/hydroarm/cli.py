@@ -308,10 +308,28 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def load_plugin(name: str) -> None:
+    """:func:`hydroarm.registry.load_plugin`, its failure a :class:`UsageError`."""
+    from hydroarm import registry
+
+    try:
+        registry.load_plugin(name)
+    except registry.PluginError as exc:
+        raise UsageError(f"--plugin: {exc}") from exc
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``hydroarm`` command."""
     parser = argparse.ArgumentParser(
         prog="hydroarm", description="MuJoCo simulation sandbox for underwater manipulators."
+    )
+    parser.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE_OR_FILE",
+        help="import this first (a module name or a .py file), e.g. one that registers a "
+        "controller, trajectory or plant mode; repeatable",
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -414,7 +432,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     # headless rendering unless the user chose otherwise; must precede importing mujoco
     os.environ.setdefault("MUJOCO_GL", "osmesa")
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--plugin", action="append", default=[])
+    try:
+        for plugin in pre.parse_known_args(argv)[0].plugin:
+            load_plugin(plugin)
+    except UsageError as exc:
+        print(f"hydroarm: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    parser = build_parser()  # after the plugins: their names are among the choices
     args = parser.parse_args(argv)
     from hydroarm.kinematics import WorkspaceError
     from hydroarm.outputs import OutputError

@@ -16,8 +16,7 @@ propagates as it is.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
-from typing import Protocol
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -26,21 +25,8 @@ from dm_control.rl.control import PhysicsError
 from hydroarm import kinematics, plant
 from hydroarm._checks import NonFiniteError
 from hydroarm.config import EnvConfig
+from hydroarm.controllers import Policy
 from hydroarm.suite.tracking import build_environment
-
-
-class Policy(Protocol):
-    """A controller: joint torque commands from observations only."""
-
-    def reset(self, obs: Mapping[str, np.ndarray]) -> None:
-        """Start an episode at the first observation."""
-
-    def __call__(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Desired joint torques (3,) [N·m] for this observation."""
-
-    @property
-    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
-        """The observer's (q̂ [rad], q̂̇ [rad/s]), each (3,)."""
 
 
 class DivergedError(RuntimeError):

@@ -7,9 +7,18 @@ that implements what they hold; everything else loops over them.
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
+import os
+import sys
+from pathlib import Path
 from typing import Generic, TypeVar
 
 from hydroarm.params import ParameterError
+
+#: Environment variable listing the plugins loaded in this process (``os.pathsep``
+#: separated), so that spawned worker processes load them too (:func:`load_plugins`).
+PLUGINS_VARIABLE = "HYDROARM_PLUGINS"
 
 T = TypeVar("T")
 
@@ -58,3 +67,53 @@ class Registry(dict[str, T], Generic[T]):
     def names(self) -> tuple[str, ...]:
         """The registered names, in registration order."""
         return tuple(self)
+
+
+class PluginError(ParameterError):
+    """A plugin that cannot be imported; the message names it and the cause."""
+
+
+def load_plugin(name: str) -> None:
+    """Import a plugin: a module name (``mypackage.controller``) or a ``.py`` file.
+
+    A plugin registers what it adds (:func:`hydroarm.controllers.register`,
+    :func:`hydroarm.trajectories.register`, :func:`hydroarm.plant.register_mode`) when
+    imported. A file is imported once per process, as module ``hydroarm_plugin_<stem>``.
+    The plugin is added to ``$HYDROARM_PLUGINS``, which worker processes started from
+    here read (:func:`load_plugins`).
+
+    Raises:
+        PluginError: it cannot be found or raises on import.
+    """
+    try:
+        if name.endswith(".py") or os.sep in name:
+            path = Path(name).resolve()
+            module_name = f"hydroarm_plugin_{path.stem}"
+            spec = importlib.util.spec_from_file_location(module_name, path)
+            if module_name not in sys.modules:
+                if spec is None or spec.loader is None or not path.is_file():
+                    raise PluginError(f"plugin {name}: no such Python file")
+                module = importlib.util.module_from_spec(spec)
+                sys.modules[module_name] = module
+                try:
+                    spec.loader.exec_module(module)
+                except BaseException:
+                    del sys.modules[module_name]
+                    raise
+            name = str(path)
+        else:
+            importlib.import_module(name)
+    except PluginError:
+        raise
+    except Exception as exc:
+        raise PluginError(f"plugin {name}: {type(exc).__name__}: {exc}") from exc
+    loaded = [p for p in os.environ.get(PLUGINS_VARIABLE, "").split(os.pathsep) if p]
+    if name not in loaded:
+        os.environ[PLUGINS_VARIABLE] = os.pathsep.join([*loaded, name])
+
+
+def load_plugins() -> None:
+    """Load every plugin of ``$HYDROARM_PLUGINS`` (the initializer of worker processes)."""
+    for name in os.environ.get(PLUGINS_VARIABLE, "").split(os.pathsep):
+        if name:
+            load_plugin(name)
