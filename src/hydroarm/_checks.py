@@ -1,6 +1,15 @@
-"""Entry checks shared by every layer: array shapes and finiteness."""
+"""Entry checks shared by every layer: numbers, array shapes and finiteness.
+
+The one family of argument validators: :func:`number` (a finite float, optionally
+bounded), :func:`vector` (a finite (n,) array) and :func:`series` (a finite (N, 3)
+record). Each takes the exception class to raise, so that a parameter (a
+``ParameterError``) and a state (a :class:`StateError`) keep their kinds. The values
+of configuration files have their own family in :mod:`hydroarm.config`.
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -17,13 +26,53 @@ class NonFiniteError(StateError):
     """
 
 
-def vector(name: str, value: object, size: int) -> np.ndarray:
+def number(
+    name: str,
+    value: object,
+    *,
+    above: float | None = None,
+    at_least: float | None = None,
+    error: type[ValueError] = StateError,
+) -> float:
+    """``value`` as a finite float, > ``above`` and >= ``at_least`` when given.
+
+    Raises:
+        error: naming ``name``: not a number, not finite or out of bounds.
+    """
+    try:
+        result = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise error(f"{name} must be a number, got {value!r}") from exc
+    if not math.isfinite(result):
+        raise error(f"{name} must be finite, got {result!r}")
+    if above is not None and not result > above:
+        raise error(f"{name} must be > {above:g}, got {result!r}")
+    if at_least is not None and result < at_least:
+        raise error(f"{name} must be >= {at_least:g}, got {result!r}")
+    return result
+
+
+def series(name: str, value: object, n: int) -> np.ndarray:
+    """``value`` as a finite float array of shape (n, 3), or a :class:`StateError`."""
+    arr = np.array(value, dtype=float)
+    if arr.shape != (n, 3):
+        raise StateError(f"{name} must have shape ({n}, 3), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise StateError(f"{name} must be finite")
+    return arr
+
+
+def vector(
+    name: str, value: object, size: int, error: type[ValueError] | None = None
+) -> np.ndarray:
     """``value`` as a float array of shape (size,), finite, or a :class:`StateError`.
 
     Args:
         name: what the caller calls the argument, for the message.
         value: anything ``numpy.asarray`` accepts.
         size: the required length.
+        error: raise this instead of StateError and NonFiniteError (e.g. a
+            ParameterError for a parameter).
 
     Returns:
         A new float64 array of shape (size,).
@@ -35,9 +84,9 @@ def vector(name: str, value: object, size: int) -> np.ndarray:
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise StateError(f"{name} must be numeric, got {value!r}") from exc
+        raise (error or StateError)(f"{name} must be numeric, got {value!r}") from exc
     if arr.shape != (size,):
-        raise StateError(f"{name} must have shape ({size},), got {arr.shape}")
+        raise (error or StateError)(f"{name} must have shape ({size},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise NonFiniteError(f"{name} must be finite, got {arr.tolist()}")
+        raise (error or NonFiniteError)(f"{name} must be finite, got {arr.tolist()}")
     return arr

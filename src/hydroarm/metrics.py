@@ -39,16 +39,7 @@ import math
 
 import numpy as np
 
-from hydroarm._checks import StateError
-
-
-def _series(name: str, value: object, n: int) -> np.ndarray:
-    arr = np.array(value, dtype=float)
-    if arr.shape != (n, 3):
-        raise StateError(f"{name} must have shape ({n}, 3), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise StateError(f"{name} must be finite")
-    return arr
+from hydroarm._checks import StateError, series
 
 
 def _times(name: str, value: object) -> np.ndarray:
@@ -108,11 +99,11 @@ def episode_metrics(
     t = _times("time", time)
     n = t.size
     to = t if observer_time is None else _times("observer_time", observer_time)
-    je = _series("joint_error", joint_error, n)
-    te = _series("task_error", task_error, n)
-    oe = _series("observer_error", observer_error, to.size)
-    tau = _series("joint_torque", joint_torque, n)
-    cmd = _series("motor_command", motor_command, n)
+    je = series("joint_error", joint_error, n)
+    te = series("task_error", task_error, n)
+    oe = series("observer_error", observer_error, to.size)
+    tau = series("joint_torque", joint_torque, n)
+    cmd = series("motor_command", motor_command, n)
     sat = np.array(saturation, dtype=float)
     if sat.shape == ():
         sat = np.full(3, float(sat))

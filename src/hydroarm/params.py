@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hydroarm._checks import number
+
 #: Standard gravity [m/s²] (ISO 80000-3). The paper does not state the value it used.
 GRAVITY = 9.81
 
@@ -31,16 +33,6 @@ class ParameterError(ValueError):
     """A physical parameter is out of its valid range (negative mass, NaN, ...)."""
 
 
-def _finite(name: str, value: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"{name} must be a number, got {value!r}") from exc
-    if not math.isfinite(value):
-        raise ParameterError(f"{name} must be finite, got {value!r}")
-    return value
-
-
 def finite_field(obj: object, name: str) -> float:
     """Coerce the field ``name`` of the frozen dataclass ``obj`` to a finite float.
 
@@ -49,22 +41,8 @@ def finite_field(obj: object, name: str) -> float:
     Raises:
         ParameterError: the value is not a number or not finite, naming the field.
     """
-    value = _finite(name, getattr(obj, name))
+    value = number(name, getattr(obj, name), error=ParameterError)
     object.__setattr__(obj, name, value)
-    return value
-
-
-def _positive(name: str, value: float) -> float:
-    value = _finite(name, value)
-    if value <= 0.0:
-        raise ParameterError(f"{name} must be > 0, got {value!r}")
-    return value
-
-
-def _nonnegative(name: str, value: float) -> float:
-    value = _finite(name, value)
-    if value < 0.0:
-        raise ParameterError(f"{name} must be >= 0, got {value!r}")
     return value
 
 
@@ -126,7 +104,9 @@ class CylinderCoefficients:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            _nonnegative(f"coefficients.{f.name}", getattr(self, f.name))
+            number(
+                f"coefficients.{f.name}", getattr(self, f.name), at_least=0.0, error=ParameterError
+            )
 
     def undamped(self) -> CylinderCoefficients:
         """The same added mass with every damping coefficient set to zero."""
@@ -167,9 +147,9 @@ class LinkParams:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        length = _positive(f"{self.name}.length", self.length)
-        radius = _positive(f"{self.name}.radius", self.radius)
-        mass = _positive(f"{self.name}.mass", self.mass)
+        length = number(f"{self.name}.length", self.length, above=0.0, error=ParameterError)
+        radius = number(f"{self.name}.radius", self.radius, above=0.0, error=ParameterError)
+        mass = number(f"{self.name}.mass", self.mass, above=0.0, error=ParameterError)
         set_(self, "length", length)
         set_(self, "radius", radius)
         set_(self, "mass", mass)
@@ -177,7 +157,11 @@ class LinkParams:
         set_(self, "com", _vec3(f"{self.name}.com", centre if self.com is None else self.com))
         set_(self, "cob", _vec3(f"{self.name}.cob", centre if self.cob is None else self.cob))
         volume = math.pi * radius**2 * length if self.volume is None else self.volume
-        set_(self, "volume", _nonnegative(f"{self.name}.volume", volume))
+        set_(
+            self,
+            "volume",
+            number(f"{self.name}.volume", volume, at_least=0.0, error=ParameterError),
+        )
         if self.inertia is None:
             axial = 0.5 * mass * radius**2
             across = mass * (3.0 * radius**2 + length**2) / 12.0
@@ -185,7 +169,7 @@ class LinkParams:
         else:
             inertia = _vec3(f"{self.name}.inertia", self.inertia)
         for i, value in enumerate(inertia):
-            _positive(f"{self.name}.inertia[{i}]", value)
+            number(f"{self.name}.inertia[{i}]", value, above=0.0, error=ParameterError)
         a, b, c = inertia
         if a + b < c or b + c < a or a + c < b:
             raise ParameterError(
@@ -211,8 +195,12 @@ class Payload:
     radius: float = 0.05
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mass", _positive("payload.mass", self.mass))
-        object.__setattr__(self, "radius", _positive("payload.radius", self.radius))
+        object.__setattr__(
+            self, "mass", number("payload.mass", self.mass, above=0.0, error=ParameterError)
+        )
+        object.__setattr__(
+            self, "radius", number("payload.radius", self.radius, above=0.0, error=ParameterError)
+        )
 
     @property
     def inertia(self) -> float:
@@ -235,7 +223,7 @@ class ArmParams:
     payload: Payload | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "d1", _nonnegative("d1", self.d1))
+        object.__setattr__(self, "d1", number("d1", self.d1, at_least=0.0, error=ParameterError))
         links = tuple(self.links)
         if len(links) != 3 or not all(isinstance(lk, LinkParams) for lk in links):
             raise ParameterError("links must be three LinkParams")
@@ -295,9 +283,9 @@ def current_from_angles(speed: float, *, sideslip: float, attack: float) -> Vec3
     Returns:
         The current velocity (3,) in the base frame [m/s].
     """
-    speed = _nonnegative("current speed", speed)
-    b = _finite("sideslip", sideslip)
-    a = _finite("attack", attack)
+    speed = number("current speed", speed, at_least=0.0, error=ParameterError)
+    b = number("sideslip", sideslip, error=ParameterError)
+    a = number("attack", attack, error=ParameterError)
     return (
         speed * math.cos(a) * math.cos(b),
         speed * math.sin(b),
@@ -323,8 +311,16 @@ class Water:
     current: Vec3 = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "density", _nonnegative("water.density", self.density))
-        object.__setattr__(self, "viscosity", _nonnegative("water.viscosity", self.viscosity))
+        object.__setattr__(
+            self,
+            "density",
+            number("water.density", self.density, at_least=0.0, error=ParameterError),
+        )
+        object.__setattr__(
+            self,
+            "viscosity",
+            number("water.viscosity", self.viscosity, at_least=0.0, error=ParameterError),
+        )
         object.__setattr__(self, "current", _vec3("water.current", self.current))
 
     @classmethod
@@ -357,7 +353,7 @@ def perturb(arm: ArmParams, *, rel: float, rng: np.random.Generator) -> ArmParam
     Returns:
         The perturbed parameters.
     """
-    rel = _nonnegative("rel", rel)
+    rel = number("rel", rel, at_least=0.0, error=ParameterError)
     if rel >= 1.0:
         raise ParameterError(f"rel must be < 1, got {rel}")
 

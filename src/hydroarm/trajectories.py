@@ -39,7 +39,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from hydroarm import kinematics
-from hydroarm._checks import vector
+from hydroarm._checks import number, vector
 from hydroarm.kinematics import WorkspaceError
 from hydroarm.params import ArmParams, ParameterError
 from hydroarm.registry import Registry
@@ -64,27 +64,6 @@ class SingularityError(WorkspaceError):
     """A reference point lies at or too near a kinematic singularity."""
 
 
-def _vec3(name: str, value: object) -> np.ndarray:
-    try:
-        return vector(name, value, 3)
-    except ValueError as exc:
-        raise ParameterError(str(exc)) from exc
-
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0.0):
-        raise ParameterError(f"{name} must be > 0 and finite, got {value!r}")
-    return value
-
-
-def _time(t: float) -> float:
-    t = float(t)
-    if not math.isfinite(t):
-        raise ValueError(f"time must be finite, got {t!r}")
-    return t
-
-
 def quintic(t: float, duration: float) -> tuple[float, float, float]:
     """The quintic time scaling s(t) = 10τ³ − 15τ⁴ + 6τ⁵, τ = t/duration.
 
@@ -98,7 +77,7 @@ def quintic(t: float, duration: float) -> tuple[float, float, float]:
     Returns:
         (s, ṡ [1/s], s̈ [1/s²]).
     """
-    t = _time(t)
+    t = number("time", t)
     if t <= 0.0:
         return 0.0, 0.0, 0.0
     if t >= duration:
@@ -202,12 +181,17 @@ class Line:
     duration: float = 10.0
 
     def __post_init__(self) -> None:
-        start, end = _vec3("start", self.start), _vec3("end", self.end)
+        start, end = (
+            vector("start", self.start, 3, ParameterError),
+            vector("end", self.end, 3, ParameterError),
+        )
         if np.linalg.norm(end - start) == 0.0:
             raise ParameterError("end must differ from start")
         object.__setattr__(self, "start", tuple(float(x) for x in start))
         object.__setattr__(self, "end", tuple(float(x) for x in end))
-        object.__setattr__(self, "duration", _positive("duration", self.duration))
+        object.__setattr__(
+            self, "duration", number("duration", self.duration, above=0.0, error=ParameterError)
+        )
 
     @classmethod
     def paper(cls) -> Line:
@@ -260,22 +244,30 @@ class Circle:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "centre", tuple(float(x) for x in _vec3("centre", self.centre)))
-        set_(self, "radius", _positive("radius", self.radius))
+        set_(
+            self,
+            "centre",
+            tuple(float(x) for x in vector("centre", self.centre, 3, ParameterError)),
+        )
+        set_(self, "radius", number("radius", self.radius, above=0.0, error=ParameterError))
         # already unit (or orthogonal) vectors are kept bit for bit, so that a circle
         # written out (hydroarm.taskfile.dumps) reads back equal
-        n = _vec3("normal", self.normal)
+        n = vector("normal", self.normal, 3, ParameterError)
         if np.linalg.norm(n) == 0.0:
             raise ParameterError("normal must be non-zero")
         if abs(np.linalg.norm(n) - 1.0) > _UNIT_TOLERANCE:
             n = n / np.linalg.norm(n)
         set_(self, "normal", tuple(float(x) for x in n))
-        set_(self, "duration", _positive("duration", self.duration))
-        set_(self, "revolutions", _positive("revolutions", self.revolutions))
+        set_(self, "duration", number("duration", self.duration, above=0.0, error=ParameterError))
+        set_(
+            self,
+            "revolutions",
+            number("revolutions", self.revolutions, above=0.0, error=ParameterError),
+        )
         if self.start_direction is None:
             ref = np.array([0.0, 0.0, 1.0]) if abs(n[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
         else:
-            ref = _vec3("start_direction", self.start_direction)
+            ref = vector("start_direction", self.start_direction, 3, ParameterError)
         u = ref if abs(ref @ n) <= _UNIT_TOLERANCE else ref - (ref @ n) * n
         if np.linalg.norm(u) < 1e-9 * max(1.0, float(np.linalg.norm(ref))):
             raise ParameterError("start_direction must not be parallel to normal")
@@ -340,7 +332,7 @@ def task_reference(traj: Trajectory, t: float) -> tuple[np.ndarray, np.ndarray, 
     Returns:
         (p [m], ṗ [m/s], p̈ [m/s²]), each (3,), base frame.
     """
-    return traj.sample(_time(t))
+    return traj.sample(number("time", t))
 
 
 def _point(p: np.ndarray) -> str:
@@ -405,7 +397,7 @@ class JointReference:
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d [rad], q̇_d [rad/s], q̈_d [rad/s²]) at time t [s], each (3,)."""
-        t = _time(t)
+        t = number("time", t)
         p, pd, pdd = self.traj.sample(t)
         try:
             q = kinematics.inverse(self.arm, p, elbow=self.elbow)
