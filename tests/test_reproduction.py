@@ -94,6 +94,9 @@ def test_step_rows_are_cumulative_and_end_at_the_working_design() -> None:
     opts = [o for _, _, o in steps]
     working = taskfile.load(TASKS / "line_ideal.toml").options
     literal = taskfile.load(TASKS / "paper" / "line_ideal.toml").options
+    # every row runs with the controller's model on MuJoCo (reproduction.fast): the
+    # integrator is not one of the steps
+    literal = dataclasses.replace(literal, observer_integrator=working.observer_integrator)
     as_options = [dataclasses.replace(literal, **o) for o in opts]
     assert as_options[0] == literal
     design = [i for i, (_, label, _) in enumerate(steps) if "working design" in label]
@@ -156,3 +159,11 @@ def test_held_out_reading_names_the_rows_that_miss_the_target() -> None:
     assert "0.67–2.60" in text and "0.75–2.30" in text and "(0.75, 0.83, 0.73)" in text
     assert "stays above the first" in text and "0.910–0.930" in text
     assert "4.0–4.0 times" in text and "better of the two in: payload 0 kg" in text
+
+
+def test_lyapunov_claim_holds_only_when_v_never_rises() -> None:
+    for rising, verdict in ((0.0, "holds"), (0.2, "does not hold")):
+        o = _outcome(lyapunov_increasing=rising, lyapunov_final_ratio=1e-6)
+        rows = reproduction._claims({"line_ideal": {"mrc": o, "pid": _outcome()}})
+        (row,) = [r for r in rows if "V (3.1)" in r[0]]
+        assert row[2] == verdict and f"{100 * rising:.0f} %" in row[1]

@@ -26,7 +26,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from hydroarm import experiment, stability, taskfile, trajectories
+from hydroarm import experiment, lyapunov, stability, taskfile, trajectories
 from hydroarm.config import CurrentConfig, Experiment, read_toml
 from hydroarm.controllers import (
     CONTROLLERS,
@@ -82,6 +82,8 @@ class Outcome:
     payload_final: float = float("nan")
     payload_time: tuple[float, ...] = ()
     payload_history: tuple[float, ...] = ()
+    lyapunov_increasing: float = float("nan")
+    lyapunov_final_ratio: float = float("nan")
 
 
 class _Recorder:
@@ -132,7 +134,20 @@ def outcome(exp: Experiment, name: str) -> Outcome:
         payload_final=policy.mass[-1] if policy.mass else float("nan"),
         payload_time=tuple(policy.time),
         payload_history=tuple(policy.mass),
+        **_lyapunov(exp, name, ep),
     )
+
+
+def _lyapunov(exp: Experiment, name: str, ep: object) -> dict[str, float]:
+    """The paper's V (3.1) along an MRC episode (:mod:`hydroarm.lyapunov`)."""
+    if name != MRC:
+        return {}
+    m = lyapunov.of_episode(exp.env, ep, exp.mrc, exp.observer).metrics()
+    v0 = m["lyapunov_initial"]
+    return {
+        "lyapunov_increasing": m["lyapunov_increasing_fraction"],
+        "lyapunov_final_ratio": m["lyapunov_final"] / v0 if v0 > 0 else float("nan"),
+    }
 
 
 def _job(args: tuple[Experiment, str]) -> Outcome:
@@ -304,6 +319,17 @@ def _claims(res: dict[str, dict[str, Outcome]]) -> list[tuple[str, str, str]]:
                         f"< {CONVERGED_FINAL:g} m)",
                         f"{_fmt(o.task_final)} m",
                         "holds" if o.task_final < CONVERGED_FINAL else "does not hold",
+                    )
+                )
+            o = group.get(MRC)
+            if o is not None and o.lyapunov_increasing == o.lyapunov_increasing:
+                rows.append(
+                    (
+                        f"{traj}, {cond}, MRC: V (3.1) decreases along the run "
+                        "(V̇ ≤ 0 at every control instant, (3.7))",
+                        f"V̇ > 0 in {100 * o.lyapunov_increasing:.0f} % of the intervals; "
+                        f"V(end)/V(0) = {_fmt(o.lyapunov_final_ratio)}",
+                        "holds" if o.lyapunov_increasing == 0 else "does not hold",
                     )
                 )
     return rows
