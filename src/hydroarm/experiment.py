@@ -281,12 +281,31 @@ def _write_video(
     *,
     progress: Callable[[int], None] | None,
 ) -> None:
+    """Render each episode into a pane and write the panes side by side.
+
+    A pane shows the water scene, the desired path, the tool's trail, the current's
+    arrow and an overlay of controller, time and task error (:mod:`hydroarm.video`);
+    the panes are in the order of ``episodes``.
+
+    The arrow shows the model's current (``opt.wind``: the constant current, or the
+    last value of a fluctuating one, which the record does not keep).
+    """
     from hydroarm import video
 
     panes = []
     for name, ep in episodes.items():
         if len(ep.time):
-            pane = video.render_frames(models[name], ep.time, ep.q, progress=progress)
+            pane = video.render_frames(
+                models[name],
+                ep.time,
+                ep.q,
+                progress=progress,
+                tool=ep.p,
+                desired=ep.p_des,
+                label=plots.controller_label(name),
+                colour=plots.controller_rgb(name),
+                current=np.array(models[name].opt.wind, dtype=float),
+            )
         else:  # diverged in its first control period: nothing to show
             pane = np.zeros((1, 360, 480, 3), dtype=np.uint8)
         # a strip along the top in the controller's colour of the figures

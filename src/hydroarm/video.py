@@ -2,12 +2,28 @@
 
 Set ``MUJOCO_GL=osmesa`` before MuJoCo is imported (the ``hydroarm`` command does);
 Debian's ``libosmesa6`` and ``ffmpeg`` must be installed (``make`` installs them).
+
+What a frame shows (:func:`render_frames`): the water scene of ``models/scene.xml``
+(fog thickening with distance, bluish light from above, a sand seabed), the desired
+path in green (geoms added to the model by :func:`path_markers`), and, when given,
+
+* the tool's actual path up to the frame as a trail in the controller's colour
+  (``tool``), drawn into MuJoCo's scene as line segments (:func:`add_polyline`);
+* the current as an arrow at :data:`ARROW_ANCHOR`, its length
+  :data:`ARROW_SCALE` per m/s (``current``, :func:`add_arrow`);
+* an overlay box in the top-left corner with the controller's name, the time, the
+  task error ‖p_des − p‖ in mm and the current's speed (``label``,
+  :func:`draw_overlay`, drawn with Pillow onto the rendered pixels).
+
+The same scene decorations are used by the live viewer (:mod:`hydroarm.viewer`).
 """
 
 from __future__ import annotations
 
+import functools
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -15,7 +31,28 @@ import numpy as np
 from hydroarm.outputs import atomic_path
 
 #: Colour of the desired path in the scene (RGBA).
-PATH_RGBA = (0.15, 0.95, 0.35, 0.9)
+PATH_RGBA = (0.15, 0.95, 0.35, 1.0)
+#: Default colour of the tool's trail (RGBA) when no controller colour is given.
+TRAIL_RGBA = (1.0, 0.85, 0.2, 1.0)
+#: Width of the trail's line segments [px].
+TRAIL_WIDTH = 3.0
+#: Colour of the current's arrow (RGBA).
+ARROW_RGBA = (1.0, 0.6, 0.2, 1.0)
+#: Where the current's arrow starts [m, world frame]: beside the paths, on the right
+#: of the front camera's view.
+ARROW_ANCHOR = (0.26, 0.71, 0.24)
+#: Length of the current's arrow per current speed [m per m/s].
+ARROW_SCALE = 0.8
+#: Width of the current's arrow shaft [m].
+ARROW_WIDTH = 0.015
+#: Where the arrow's speed is written, from its tail [m, world frame].
+ARROW_LABEL_OFFSET = (0.0, 0.0, -0.07)
+#: Overlay geometry [px]: the box's top-left corner and the font size.
+OVERLAY_ORIGIN = (8, 14)
+OVERLAY_FONT_SIZE = 14
+#: Overlay box fill (RGBA, 0-255) and text colour (RGB).
+OVERLAY_FILL = (0, 12, 28, 170)
+OVERLAY_TEXT = (235, 245, 255)
 
 
 class RenderError(RuntimeError):
@@ -29,17 +66,20 @@ def path_markers(
 
     Its geoms are named ``{name}_{i}``.
 
-    The segments are capsules on the world body with no collision and no mass, so
-    they change nothing in the dynamics.
+    The segments are opaque capsules on the world body with no collision and no mass,
+    so they change nothing in the dynamics. Consecutive collinear segments are merged
+    into one (a straight path is one capsule; each capsule adds to a software-rendered
+    frame's cost, see docs/performance.md).
     """
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2:
         raise ValueError(f"points must have shape (N >= 2, 3), got {pts.shape}")
 
+    keep = _corners(pts)
+
     def edit(spec: mujoco.MjSpec) -> None:
-        for i, (a, b) in enumerate(zip(pts[:-1], pts[1:], strict=True)):
-            if np.linalg.norm(b - a) < 1e-9:
-                continue
+        for i, j in zip(keep[:-1], keep[1:], strict=True):
+            a, b = pts[i], pts[j]
             spec.worldbody.add_geom(
                 name=f"{name}_{i}",
                 type=mujoco.mjtGeom.mjGEOM_CAPSULE,
@@ -55,6 +95,256 @@ def path_markers(
     return edit
 
 
+def _corners(pts: np.ndarray, *, tol: float = 1e-9) -> np.ndarray:
+    """Indices of ``pts`` that start or end a straight run (repeated points dropped)."""
+    keep = [0]
+    for i in range(1, len(pts)):
+        if np.linalg.norm(pts[i] - pts[keep[-1]]) < tol:
+            continue
+        if len(keep) >= 2:
+            u = pts[keep[-1]] - pts[keep[-2]]
+            v = pts[i] - pts[keep[-1]]
+            sine = np.linalg.norm(np.cross(u, v)) / (np.linalg.norm(u) * np.linalg.norm(v))
+            if sine <= tol and u @ v > 0:  # straight on: extend the run
+                keep[-1] = i
+                continue
+        keep.append(i)
+    return np.array(keep)
+
+
+# --- user-scene decorations (video and live viewer) ----------------------------------
+
+
+def _add_connector(
+    scene: mujoco.MjvScene,
+    kind: mujoco.mjtGeom,
+    width: float,
+    a: np.ndarray,
+    b: np.ndarray,
+    rgba: Sequence[float],
+) -> bool:
+    """Append one connector geom from ``a`` to ``b``; False if the scene is full."""
+    if scene.ngeom >= scene.maxgeom:
+        return False
+    geom = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(
+        geom,
+        kind,
+        np.zeros(3),
+        np.zeros(3),
+        np.eye(3).ravel(),
+        np.asarray(rgba, dtype=np.float32),
+    )
+    mujoco.mjv_connector(geom, kind, width, np.asarray(a, float), np.asarray(b, float))
+    geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+    scene.ngeom += 1
+    return True
+
+
+def add_polyline(
+    scene: mujoco.MjvScene,
+    points: np.ndarray,
+    *,
+    rgba: Sequence[float] = TRAIL_RGBA,
+    width: float = TRAIL_WIDTH,
+    min_length: float = 1e-3,
+) -> int:
+    """Append line segments through ``points`` (N, 3) [m, world frame] to ``scene``.
+
+    The segments are ``mjGEOM_LINE`` geoms ``width`` pixels wide, depth-tested and
+    almost free to render, unlike capsules (see docs/performance.md). Points closer than
+    ``min_length`` [m] to the last one drawn are skipped (a still tool draws
+    nothing); the last point is joined unless it is the same. Stops when the scene is full.
+
+    Returns:
+        The number of geoms added.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    added = 0
+    if len(pts) < 2:
+        return added
+    start = pts[0]
+    last = len(pts) - 1
+    for i, p in enumerate(pts[1:], start=1):
+        gap = np.linalg.norm(p - start)
+        if gap < (min_length if i < last else 1e-9):
+            continue
+        if not _add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, width, start, p, rgba):
+            break
+        added += 1
+        start = p
+    return added
+
+
+def add_arrow(
+    scene: mujoco.MjvScene,
+    current: Sequence[float],
+    *,
+    anchor: Sequence[float] = ARROW_ANCHOR,
+    scale: float = ARROW_SCALE,
+    rgba: Sequence[float] = ARROW_RGBA,
+) -> bool:
+    """Append the current's arrow to ``scene``: from ``anchor``, ``scale`` m per m/s.
+
+    Args:
+        scene: the scene to draw into.
+        current: the current's velocity (3,) [m/s, world frame].
+        anchor: the arrow's tail [m, world frame].
+        scale: arrow length per speed [m per m/s].
+        rgba: its colour.
+
+    Returns:
+        Whether an arrow was drawn (not for a current slower than 1 mm/s or a full scene).
+    """
+    u = np.asarray(current, dtype=float)
+    if np.linalg.norm(u) < 1e-3:
+        return False
+    tail = np.asarray(anchor, dtype=float)
+    # MuJoCo's renderer draws an arrow over the first half of its connector's length
+    drawn = _add_connector(
+        scene, mujoco.mjtGeom.mjGEOM_ARROW, ARROW_WIDTH, tail, tail + 2.0 * scale * u, rgba
+    )
+    if drawn:
+        geom = scene.geoms[scene.ngeom - 1]
+        geom.emission = 0.6  # bright through the fog and from any side
+        if scene.ngeom < scene.maxgeom:  # its speed, written under its tail
+            label = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(
+                label,
+                mujoco.mjtGeom.mjGEOM_LABEL,
+                np.zeros(3),
+                tail + np.asarray(ARROW_LABEL_OFFSET),
+                np.eye(3).ravel(),
+                np.asarray(rgba, dtype=np.float32),
+            )
+            label.label = f"{np.linalg.norm(u):.2f} m/s"
+            label.category = mujoco.mjtCatBit.mjCAT_DECOR
+            scene.ngeom += 1
+    return drawn
+
+
+# --- the overlay ----------------------------------------------------------------------
+
+
+@functools.cache
+def _font(size: int) -> object:
+    """A TrueType font of ``size`` px: matplotlib's DejaVu Sans, else Pillow's default."""
+    from PIL import ImageFont
+
+    try:
+        import matplotlib
+
+        path = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf"
+        return ImageFont.truetype(str(path), size)
+    except (ImportError, OSError):
+        return ImageFont.load_default(size)
+
+
+def overlay_lines(
+    *,
+    time: float,
+    label: str | None = None,
+    error: float | None = None,
+    speed: float | None = None,
+) -> list[str]:
+    """The overlay's text, one line each: controller, time, task error, current.
+
+    Args:
+        time: simulated time [s].
+        label: the controller's name (None: no line).
+        error: the task error ‖p_des − p‖ [m] (None: no line); shown in mm.
+        speed: the current's speed [m/s] (None: no line).
+    """
+    lines = [] if label is None else [label]
+    lines.append(f"t = {time:5.2f} s")
+    if error is not None:
+        lines.append(f"error {1e3 * error:6.1f} mm")
+    if speed is not None:
+        lines.append(f"current {speed:.2f} m/s")
+    return lines
+
+
+def draw_overlay(
+    frame: np.ndarray,
+    lines: Sequence[str],
+    *,
+    accent: Sequence[int] | None = None,
+    origin: tuple[int, int] = OVERLAY_ORIGIN,
+    font_size: int = OVERLAY_FONT_SIZE,
+) -> np.ndarray:
+    """``frame`` (H, W, 3) uint8 with a text box of ``lines`` in its top-left corner.
+
+    Args:
+        frame: the rendered pixels (not modified).
+        lines: the text, one entry a line.
+        accent: RGB of the box's left edge and, lightened, of the first line (the
+            controller's colour); None: the text colour.
+        origin: the box's top-left corner [px].
+        font_size: [px].
+
+    Returns:
+        A new (H, W, 3) uint8 array.
+    """
+    from PIL import Image, ImageDraw
+
+    font = _font(font_size)
+    image = Image.fromarray(np.ascontiguousarray(frame)).convert("RGBA")
+    layer = Image.new("RGBA", image.size, (0, 0, 0, 0))
+    draw = ImageDraw.Draw(layer)
+    pad, step = 6, round(1.3 * font_size)
+    width = max(draw.textlength(line, font=font) for line in lines) if lines else 0
+    x0, y0 = origin
+    box = (x0, y0, x0 + int(width) + 2 * pad + 4, y0 + step * len(lines) + 2 * pad)
+    draw.rectangle(box, fill=OVERLAY_FILL)
+    accent_rgb = tuple(accent) if accent is not None else OVERLAY_TEXT
+    draw.rectangle((box[0], box[1], box[0] + 3, box[3]), fill=(*accent_rgb, 255))
+    title = OVERLAY_TEXT if accent is None else _mix_white(accent, 0.35)
+    for i, line in enumerate(lines):
+        colour = title if i == 0 else OVERLAY_TEXT
+        draw.text((x0 + pad + 4, y0 + pad + i * step), line, font=font, fill=(*colour, 255))
+    return np.asarray(Image.alpha_composite(image, layer).convert("RGB"))
+
+
+def _mix_white(rgb: Sequence[int], amount: float) -> tuple[int, int, int]:
+    """8-bit ``rgb`` mixed ``amount`` (0-1) towards white."""
+    r, g, b = (round(c + amount * (255 - c)) for c in rgb)
+    return (r, g, b)
+
+
+def _lighter(rgb: Sequence[int], amount: float = 0.25) -> tuple[float, float, float, float]:
+    """An RGBA in 0-1 of 8-bit ``rgb`` mixed ``amount`` towards white (reads under fog)."""
+    r, g, b = (c / 255.0 for c in _mix_white(rgb, amount))
+    return (r, g, b, 1.0)
+
+
+def scene_option() -> mujoco.MjvOption:
+    """The visualisation options of the videos: the arm and markers, no sites."""
+    opt = mujoco.MjvOption()
+    opt.geomgroup[:] = 1
+    opt.sitegroup[:] = 0
+    return opt
+
+
+def set_water_flags(scene: mujoco.MjvScene) -> None:
+    """Fog and haze on; shadows and reflections off (most of a software frame's cost)."""
+    scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = True
+    scene.flags[mujoco.mjtRndFlag.mjRND_HAZE] = True
+    scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+    scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+
+
+def _tool_positions(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
+    """(N, 3) positions [m] of the model's ``tool`` site at each row of ``qpos``."""
+    data = mujoco.MjData(model)
+    site = model.site("tool").id
+    out = np.empty((len(qpos), 3))
+    for k, q in enumerate(qpos):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        out[k] = data.site_xpos[site]
+    return out
+
+
 def render_frames(
     model: mujoco.MjModel,
     time: np.ndarray,
@@ -65,8 +355,17 @@ def render_frames(
     height: int = 360,
     camera: str = "front",
     progress: Callable[[int], None] | None = None,
+    tool: np.ndarray | None = None,
+    desired: np.ndarray | None = None,
+    label: str | None = None,
+    colour: Sequence[int] | None = None,
+    current: Sequence[float] | np.ndarray | None = None,
+    trail: bool | None = None,
 ) -> np.ndarray:
     """Render the recorded joint angles at ``fps`` frames per simulated second.
+
+    Without the optional arguments a frame is the scene, the arm and the model's
+    markers only.
 
     Args:
         model: the plant model the episode ran on (with path markers, if wanted).
@@ -77,16 +376,42 @@ def render_frames(
         height: frame height [px].
         camera: camera name in the scene.
         progress: called with 1 per frame.
+        tool: (N, 3) actual tool-tip positions [m, world frame] (the record's ``p``);
+            draws the trail unless ``trail`` is False and gives the overlay's error.
+        desired: (N, 3) desired tool-tip positions [m] (the record's ``p_des``); with
+            ``tool``, the overlay shows the error ‖desired − tool‖ in mm.
+        label: the controller's name; draws the overlay (None: no overlay).
+        colour: the controller's 8-bit RGB, for the trail and the overlay's accent.
+        current: the current's velocity [m/s, world frame], (3,) or (N, 3) per
+            sample; draws its arrow and puts its speed in the overlay.
+        trail: draw the tool's trail (None: when ``tool`` or ``label`` is given;
+            without ``tool`` it comes from the model's ``tool`` site).
 
     Returns:
         (F, height, width, 3) uint8 frames.
     """
     time = np.asarray(time, dtype=float)
     qpos = np.asarray(qpos, dtype=float)
-    if time.ndim != 1 or qpos.shape != (len(time), model.nq):
+    n = len(time)
+    if time.ndim != 1 or qpos.shape != (n, model.nq):
         raise ValueError(
             f"time (N,) and qpos (N, {model.nq}) expected, got {time.shape}, {qpos.shape}"
         )
+    for name, arr in (("tool", tool), ("desired", desired)):
+        if arr is not None and np.shape(arr) != (n, 3):
+            raise ValueError(f"{name} must have shape ({n}, 3), got {np.shape(arr)}")
+    currents = None
+    if current is not None:
+        currents = np.asarray(current, dtype=float)
+        currents = np.broadcast_to(currents, (n, 3)) if currents.shape == (3,) else currents
+        if currents.shape != (n, 3):
+            raise ValueError(f"current must have shape (3,) or ({n}, 3), got {currents.shape}")
+    if trail is None:
+        trail = tool is not None or label is not None
+    if trail and tool is None:
+        tool = _tool_positions(model, qpos)
+    trail_rgba = TRAIL_RGBA if colour is None else _lighter(colour)
+
     data = mujoco.MjData(model)
     try:
         renderer = mujoco.Renderer(model, height=height, width=width)
@@ -95,21 +420,32 @@ def render_frames(
             f"cannot create an OpenGL context ({exc}); install Debian's libosmesa6 and set "
             "MUJOCO_GL=osmesa"
         ) from exc
+    frame_times = np.arange(time[0], time[-1] + 1e-9, 1.0 / fps)
+    index = np.minimum(np.searchsorted(time, frame_times - 1e-9), n - 1)
     frames = []
     try:
-        opt = mujoco.MjvOption()
-        opt.geomgroup[:] = 1
-        opt.sitegroup[:] = 0
-        for t in np.arange(time[0], time[-1] + 1e-9, 1.0 / fps):
-            k = min(int(np.searchsorted(time, t - 1e-9)), len(time) - 1)
+        opt = scene_option()
+        for f, k in enumerate(index):
             data.qpos[:] = qpos[k]
             mujoco.mj_kinematics(model, data)
             mujoco.mj_camlight(model, data)
             renderer.update_scene(data, camera=camera, scene_option=opt)
-            # shadows and reflections cost most of a software-rendered frame
-            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-            frames.append(renderer.render().copy())
+            scene = renderer.scene
+            set_water_flags(scene)
+            if trail and f > 0:
+                # the tool at every frame so far, and where it is now
+                add_polyline(scene, np.vstack([tool[index[:f]], tool[k]]), rgba=trail_rgba)
+            if currents is not None:
+                add_arrow(scene, currents[k])
+            pixels = renderer.render()
+            if label is not None:
+                error = None
+                if desired is not None and tool is not None:
+                    error = float(np.linalg.norm(np.asarray(desired[k]) - tool[k]))
+                speed = None if currents is None else float(np.linalg.norm(currents[k]))
+                lines = overlay_lines(time=float(time[k]), label=label, error=error, speed=speed)
+                pixels = draw_overlay(pixels, lines, accent=colour)
+            frames.append(np.array(pixels, copy=True))
             if progress is not None:
                 progress(1)
     finally:

@@ -1,0 +1,270 @@
+"""The live viewer: no display fails cleanly; the stepping logic with the viewer mocked."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from hydroarm import experiment, taskfile, viewer
+from hydroarm.params import ParameterError
+from hydroarm.suite import build_environment
+
+TASKS = Path(__file__).resolve().parents[1] / "tasks"
+
+
+def short(name: str, duration: float = 0.5) -> taskfile.Experiment:
+    exp = taskfile.load(TASKS / f"{name}.toml")
+    return dataclasses.replace(exp, env=dataclasses.replace(exp.env, duration=duration))
+
+
+class FakeClock:
+    """A wall clock that only advances when slept on (or by ``cost`` per reading)."""
+
+    def __init__(self, cost: float = 0.0) -> None:
+        self.now = 100.0
+        self.cost = cost
+        self.slept = 0.0
+
+    def __call__(self) -> float:
+        self.now += self.cost
+        return self.now
+
+    def sleep(self, dt: float) -> None:
+        assert dt >= 0
+        self.slept += dt
+        self.now += dt
+
+
+class FakeHandle:
+    """What ``mujoco.viewer.launch_passive`` returns, without a window.
+
+    Args:
+        model: the plant (for the user scene).
+        open_for: the number of ``is_running`` calls that answer True (None: always).
+    """
+
+    def __init__(self, model: mujoco.MjModel, open_for: int | None = None) -> None:
+        self.user_scn = mujoco.MjvScene(model, maxgeom=2000)
+        self.open_for = open_for
+        self.running_calls = 0
+        self.syncs = 0
+        self.texts: list[tuple] = []
+        self.closed = False
+        self._lock = threading.Lock()
+        self.times: list[float] = []
+        self.data: mujoco.MjData | None = None
+
+    def is_running(self) -> bool:
+        self.running_calls += 1
+        return self.open_for is None or self.running_calls <= self.open_for
+
+    @contextlib.contextmanager
+    def lock(self) -> Iterator[None]:
+        assert self._lock.acquire(blocking=False), "lock is not reentrant"
+        try:
+            yield
+        finally:
+            self._lock.release()
+
+    def sync(self) -> None:
+        assert not self._lock.locked()
+        self.syncs += 1
+        if self.data is not None:
+            self.times.append(float(self.data.time))
+
+    def set_texts(self, texts: tuple) -> None:
+        self.texts.append(texts)
+
+    def close(self) -> None:
+        self.closed = True
+
+
+# --- no display ------------------------------------------------------------------------
+
+
+@pytest.fixture
+def no_display(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(viewer.sys, "platform", "linux")
+
+
+def test_no_display_is_a_clear_error_before_any_simulation(
+    no_display: None, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+) -> None:
+    def no_build(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the environment was built without a display")
+
+    monkeypatch.setattr("hydroarm.suite.build_environment", no_build)
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    with pytest.raises(viewer.ViewerUnavailable) as info:
+        viewer.view(short("line_ideal"), "mrc")
+    assert isinstance(info.value, RuntimeError)
+    message = str(info.value)
+    assert "DISPLAY" in message and "MUJOCO_GL=osmesa" in message
+    assert "--video" in message  # what to do instead
+    assert "GLFW" not in capfd.readouterr().err
+
+
+def test_launch_without_display_raises_without_glfw_noise(
+    no_display: None, recwarn: pytest.WarningsRecorder, capfd: pytest.CaptureFixture[str]
+) -> None:
+    model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
+    with pytest.raises(viewer.ViewerUnavailable, match="DISPLAY"):
+        viewer.launch(model, mujoco.MjData(model))
+    assert not [w for w in recwarn if "GLFW" in str(w.message)]
+    assert "Traceback" not in capfd.readouterr().err
+
+
+def test_unreachable_display_is_a_clear_error(
+    monkeypatch: pytest.MonkeyPatch, recwarn: pytest.WarningsRecorder
+) -> None:
+    """DISPLAY names no X server: GLFW fails in this thread, not the viewer's."""
+    monkeypatch.setattr(viewer.sys, "platform", "linux")
+    monkeypatch.setenv("DISPLAY", ":987")
+    model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
+    with pytest.raises(viewer.ViewerUnavailable, match="GLFW") as info:
+        viewer.launch(model, mujoco.MjData(model))
+    assert "DISPLAY" in str(info.value)
+    assert not [w for w in recwarn if "GLFW" in str(w.message)]
+
+
+@pytest.mark.parametrize(
+    ("environ", "platform", "ok"),
+    [
+        ({}, "linux", False),
+        ({"MUJOCO_GL": "egl"}, "linux", False),
+        ({"DISPLAY": ":0"}, "linux", True),
+        ({"WAYLAND_DISPLAY": "wayland-0"}, "linux", True),
+        ({"DISPLAY": ""}, "freebsd14", False),
+        ({}, "darwin", True),  # left to GLFW and mjpython
+        ({}, "win32", True),
+    ],
+)
+def test_check_display(environ: dict, platform: str, ok: bool) -> None:
+    if ok:
+        viewer.check_display(environ, platform)
+    else:
+        with pytest.raises(viewer.ViewerUnavailable, match="DISPLAY"):
+            viewer.check_display(environ, platform)
+
+
+def test_bad_arguments_are_refused_first(no_display: None) -> None:
+    exp = short("line_ideal")
+    with pytest.raises(ParameterError, match="speed"):
+        viewer.view(exp, "mrc", speed=0.0)
+    with pytest.raises(ParameterError):
+        viewer.view(exp, "no-such-controller")
+
+
+# --- the stepping logic, viewer mocked ---------------------------------------------------
+
+
+def fixed_env(exp: taskfile.Experiment) -> tuple:
+    env, _ = build_environment(exp.env)
+    return env, experiment.make_policy(exp, "mrc")
+
+
+def test_play_runs_the_episode_at_scaled_real_time() -> None:
+    exp = short("line_disturbed", 0.5)
+    env, policy = fixed_env(exp)
+    handle = FakeHandle(env.physics.model.ptr)
+    handle.data = env.physics.data.ptr
+    clock = FakeClock()
+    result = viewer.play(
+        handle, env, policy, label="MRC", speed=2.0, hold=False, clock=clock, sleep=clock.sleep
+    )
+    assert result.finished and result.diverged is None
+    assert result.periods == 5 and result.time == pytest.approx(0.5)
+    assert 0 < result.max_error < 0.5
+    # paced: 0.5 s simulated at 2x is 0.25 s of wall clock
+    assert clock.slept == pytest.approx(0.25, abs=0.02)
+    # smooth: the viewer synchronised about once per display frame, not per period
+    frames = 0.5 / 2.0 * viewer.FRAME_RATE
+    assert frames - 2 <= handle.syncs <= frames + 5
+    assert np.all(np.diff(handle.times) >= 0) and handle.times[-1] == pytest.approx(0.5)
+    # the user scene: the current's arrow and label first, then the trail's segments
+    scene = handle.user_scn
+    types = [scene.geoms[i].type for i in range(scene.ngeom)]
+    assert types[:2] == [mujoco.mjtGeom.mjGEOM_ARROW, mujoco.mjtGeom.mjGEOM_LABEL]
+    assert len(types) > 5 and set(types[2:]) == {mujoco.mjtGeom.mjGEOM_LINE}
+    # the text box: controller, time, error
+    _, _, names, values = handle.texts[-1]
+    assert names.split("\n") == ["controller", "time", "error"]
+    assert values.startswith("MRC\n0.50 s\n") and values.endswith(" mm")
+    assert "step" not in vars(env.physics)  # the paced step is removed afterwards
+    env.close()
+
+
+def test_play_leaves_the_physics_as_the_environment_has_it() -> None:
+    """Chunked for display, the plant ends where the unviewed environment does."""
+    exp = short("line_disturbed", 0.3)
+    env, policy = fixed_env(exp)
+    clock = FakeClock()
+    viewer.play(
+        FakeHandle(env.physics.model.ptr),
+        env,
+        policy,
+        hold=False,
+        clock=clock,
+        sleep=clock.sleep,
+    )
+    plain, plain_policy = fixed_env(exp)
+    ts = plain.reset()
+    plain_policy.reset(ts.observation)
+    while not ts.last():
+        ts = plain.step(plain_policy(ts.observation))
+    assert np.array_equal(env.physics.data.qpos, plain.physics.data.qpos)
+    assert np.array_equal(env.physics.data.qvel, plain.physics.data.qvel)
+    env.close()
+    plain.close()
+
+
+def test_closing_the_window_stops_the_episode() -> None:
+    env, policy = fixed_env(short("line_ideal", 1.0))
+    handle = FakeHandle(env.physics.model.ptr, open_for=10)
+    clock = FakeClock()
+    result = viewer.play(handle, env, policy, hold=True, clock=clock, sleep=clock.sleep)
+    assert not result.finished and result.diverged is None
+    assert result.periods < 10 and result.time < 0.5
+    env.close()
+
+
+def test_hold_keeps_the_window_until_it_is_closed() -> None:
+    env, policy = fixed_env(short("line_ideal", 0.2))
+    handle = FakeHandle(env.physics.model.ptr, open_for=1000)
+    clock = FakeClock()
+    result = viewer.play(handle, env, policy, hold=True, clock=clock, sleep=clock.sleep)
+    assert result.finished
+    assert handle.running_calls == 1001  # waited for the close
+    env.close()
+
+
+def test_a_slow_machine_runs_slower_than_real_time_instead_of_bursting() -> None:
+    env, policy = fixed_env(short("line_ideal", 0.5))
+    clock = FakeClock(cost=0.2)  # every reading costs 0.2 s: far behind real time
+    viewer.play(FakeHandle(env.physics.model.ptr), env, policy, hold=False, clock=clock,
+                sleep=clock.sleep)  # fmt: skip
+    assert clock.slept == 0.0
+    env.close()
+
+
+def test_view_with_a_mocked_launcher_draws_the_desired_path() -> None:
+    handles: list[FakeHandle] = []
+
+    def launcher(model: mujoco.MjModel, data: mujoco.MjData) -> FakeHandle:
+        assert model.geom("path_0").rgba[1] > 0.9  # the green desired path is in the model
+        handles.append(FakeHandle(model))
+        return handles[-1]
+
+    result = viewer.view(short("line_ideal", 0.2), "pid", speed=50.0, hold=False, launcher=launcher)
+    assert result.finished and result.periods == 2
+    assert handles[0].closed
+    assert handles[0].texts[-1][3].startswith("PID\n")
