@@ -8,14 +8,21 @@ numbers.
 from __future__ import annotations
 
 import inspect
+import os
 from collections.abc import Callable
 
-import mujoco
-import numpy as np
-import pytest
+# headless rendering unless the caller chose a backend (as `make test` does): without a
+# display, GLFW would abort the interpreter when a test opens a renderer
+if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    os.environ.setdefault("MUJOCO_GL", "osmesa")
+    os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
-from hydroarm import plant
-from hydroarm.params import ArmParams, LinkParams, Water
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from hydroarm import plant  # noqa: E402
+from hydroarm.params import ArmParams, LinkParams, Water  # noqa: E402
 
 PlantFactory = Callable[..., tuple[mujoco.MjModel, mujoco.MjData]]
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import hydroarm
-from hydroarm import cli, metrics, plots, taskfile
+from hydroarm import cli, lyapunov, metrics, plots, taskfile
 
 ROOT = Path(__file__).resolve().parents[1]
 LINE_IDEAL = (ROOT / "tasks" / "line_ideal.toml").read_text()
@@ -73,7 +73,9 @@ def test_run_both_writes_every_output(tmp_path: Path, capsys: pytest.CaptureFixt
     assert "mrc" in captured.out and "pid" in captured.out
     assert "Traceback" not in captured.err
 
-    expected = {"metrics.json", "trajectory.npz", *PNGS} | ({"v.mp4"} if no_gl is None else set())
+    expected = {"metrics.json", "trajectory.npz", *PNGS, "lyapunov.png"} | (
+        {"v.mp4"} if no_gl is None else set()
+    )
     assert set(all_files(out)) == expected  # nothing else, no staging folder left
 
     # metrics.json: both controllers with every metric, the settings as a task file
@@ -81,7 +83,9 @@ def test_run_both_writes_every_output(tmp_path: Path, capsys: pytest.CaptureFixt
     assert doc["task"] == str(task)
     assert set(doc["controllers"]) == {"mrc", "pid"}
     for name, res in doc["controllers"].items():
-        assert set(res) == set(metrics.UNITS), name
+        # the MRC's run also carries the paper's Lyapunov function along it
+        extra = set(lyapunov.UNITS) if name == "mrc" else set()
+        assert set(res) == set(metrics.UNITS) | extra, name
         assert all(isinstance(v, float) and np.isfinite(v) for v in res.values()), name
         assert res["duration"] == pytest.approx(DURATION - 0.01)
         assert 0.0 < res["task_rms"] < 1.0

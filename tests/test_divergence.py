@@ -109,7 +109,10 @@ def test_run_exits_3_and_writes_the_finite_part(
         assert 0.0 <= info["time_s"] < 0.5, name
         assert "MuJoCo" in info["cause"]
     # every output exists; the trajectory holds only finite samples before the divergence
-    assert {p.name for p in out.iterdir()} == set(experiment.OUTPUT_FILES)
+    # (and the MRC's Lyapunov figure when its finite part has V to plot)
+    has_v = "lyapunov_initial" in (doc["controllers"].get("mrc") or {})
+    expected = set(experiment.OUTPUT_FILES) | ({experiment.LYAPUNOV_FIGURE} if has_v else set())
+    assert {p.name for p in out.iterdir()} == expected
     with np.load(out / "trajectory.npz") as npz:
         for key in npz.files:
             assert np.all(np.isfinite(npz[key])), key

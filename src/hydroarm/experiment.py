@@ -32,10 +32,10 @@ from pathlib import Path
 import numpy as np
 
 from hydroarm import controllers as registry
-from hydroarm import metrics, outputs, plots, trajectories
+from hydroarm import lyapunov, metrics, outputs, plots, trajectories
 from hydroarm._checks import StateError
 from hydroarm.config import EnvConfig, Experiment
-from hydroarm.controllers import Policy
+from hydroarm.controllers import MRC, Policy
 from hydroarm.episode import DivergedError, Episode, run_episode
 from hydroarm.taskfile import dumps
 
@@ -174,11 +174,17 @@ def run(
             episodes[name], models[name] = exc.episode, exc.model
             diverged[name] = exc
     results = {name: _finite_part_metrics(env, ep) for name, ep in episodes.items()}
+    traces = _lyapunov_traces(exp, episodes)
+    for name, trace in traces.items():
+        results[name].update(trace.metrics())
     if out is not None or video is not None:
         with outputs.Staging() as stage:
             if out is not None:
                 folder = stage.folder(out)
-                for n in _write_outputs(exp, episodes, results, folder, diverged=diverged):
+                written = _write_outputs(
+                    exp, episodes, results, folder, diverged=diverged, traces=traces
+                )
+                for n in written:
                     stage.move(folder / n, Path(out) / n)
             if video is not None:
                 staged = stage.folder(Path(video).parent) / Path(video).name
@@ -206,7 +212,16 @@ def _finite_part_metrics(env: EnvConfig, ep: Episode) -> dict[str, float]:
     return {}
 
 
-#: The files :func:`run` writes into ``out``.
+def _lyapunov_traces(exp: Experiment, episodes: dict[str, Episode]) -> dict:
+    """The paper's V (3.1) along the MRC's episode, if it ran (:mod:`hydroarm.lyapunov`)."""
+    ep = episodes.get(MRC)
+    if ep is None or len(ep.control_time) < 2:
+        return {}
+    return {MRC: lyapunov.of_episode(exp.env, ep, exp.mrc, exp.observer)}
+
+
+#: The files :func:`run` writes into ``out`` (and :data:`LYAPUNOV_FIGURE` when the MRC ran
+#: for at least two control instants).
 OUTPUT_FILES = (
     "metrics.json",
     "trajectory.npz",
@@ -215,6 +230,7 @@ OUTPUT_FILES = (
     "path_3d.png",
     "torques.png",
 )
+LYAPUNOV_FIGURE = "lyapunov.png"
 
 
 def _write_outputs(
@@ -224,6 +240,7 @@ def _write_outputs(
     staging: Path,
     *,
     diverged: dict[str, DivergedError] | None = None,
+    traces: dict | None = None,
 ) -> tuple[str, ...]:
     env = exp.env
     diverged = diverged or {}
@@ -271,6 +288,9 @@ def _write_outputs(
     plots.plot_torques(
         episodes, staging / "torques.png", title=title, saturation=env.actuator.saturation
     )
+    if traces:
+        plots.plot_lyapunov(traces, staging / LYAPUNOV_FIGURE, title=title)
+        return OUTPUT_FILES + (LYAPUNOV_FIGURE,)
     return OUTPUT_FILES
 
 

@@ -34,6 +34,15 @@ from hydroarm.dynamics import AnalyticModel
 from hydroarm.observer import ObserverGains
 from hydroarm.params import ParameterError
 
+#: The keys :meth:`LyapunovTrace.metrics` adds to an MRC run's metrics, and their units.
+UNITS = {
+    "lyapunov_initial": "V of (3.1) at the first control instant",
+    "lyapunov_final": "V at the last control instant",
+    "lyapunov_max_increase": "largest rise of V between two instants / V(0) [1]",
+    "lyapunov_increasing_fraction": "share of intervals with dV/dt > 0 [1]",
+    "lyapunov_epsilon": "epsilon of (3.1) [1/s]",
+}
+
 
 @dataclasses.dataclass(frozen=True)
 class LyapunovTrace:

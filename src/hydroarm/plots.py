@@ -160,3 +160,28 @@ def plot_torques(
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(title)
     save(fig, path)
+
+
+def plot_lyapunov(traces: dict, path: str | os.PathLike[str], *, title: str) -> None:
+    """The paper's V (3.1) along the run (log scale) and the instants where it rises.
+
+    Args:
+        traces: controller name → :class:`hydroarm.lyapunov.LyapunovTrace`.
+        path: the PNG to write.
+        title: figure title.
+    """
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    for name, tr in traces.items():
+        colour, label = controller_style(name)
+        v = np.maximum(tr.value, 1e-12)
+        ax.semilogy(tr.time, v, color=colour, label=f"V, {label}")
+        rising = np.flatnonzero(np.diff(tr.value) > 0)
+        ax.semilogy(
+            tr.time[rising + 1], v[rising + 1], ".", color="k", ms=3, label=f"V̇ > 0 ({label})"
+        )
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("V of (3.1)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(f"{title}: the paper's Lyapunov function along the run")
+    save(fig, path)
