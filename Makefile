@@ -43,6 +43,7 @@ bench: $(STAMP)
 	$(PY) bench/bench_plant.py
 	$(PY) bench/bench_closed_loop.py
 	$(PY) bench/bench_sweeps.py
+	$(PY) bench/bench_render.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests bench examples

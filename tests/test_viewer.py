@@ -268,3 +268,21 @@ def test_view_with_a_mocked_launcher_draws_the_desired_path() -> None:
     assert result.finished and result.periods == 2
     assert handles[0].closed
     assert handles[0].texts[-1][3].startswith("PID\n")
+
+
+def test_cli_view_without_a_display_is_one_line_and_exit_2(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    from hydroarm import cli
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    task = tmp_path / "t.toml"
+    task.write_text("[task]\nduration = 1.0\n")
+    assert cli.main(["view", str(task), "--controller", "mrc"]) == 2
+    err = capsys.readouterr().err
+    assert "DISPLAY" in err and "Traceback" not in err
+    # a bad speed is refused by the parser (argparse's exit status 2)
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["view", str(task), "--speed", "0"])
+    assert exc.value.code == 2

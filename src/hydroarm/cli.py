@@ -167,6 +167,24 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_view(args: argparse.Namespace) -> int:
+    from hydroarm import taskfile, viewer
+
+    exp = taskfile.load(args.task)
+    try:
+        result = viewer.view(exp, args.controller, speed=args.speed)
+    except viewer.ViewerUnavailable as exc:
+        raise UsageError(str(exc)) from exc
+    ending = "to its end" if result.finished else "until the window was closed"
+    if result.diverged:
+        ending = f"until it diverged ({result.diverged})"
+    print(
+        f"{args.controller}: ran {result.periods} control periods ({result.time:.2f} s) "
+        f"{ending}; largest task error {result.max_error:.4g} m"
+    )
+    return EXIT_DIVERGED if result.diverged else 0
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from hydroarm import controllers as registry
     from hydroarm import experiment, outputs, taskfile
@@ -388,6 +406,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser("view", help="watch a task run live in MuJoCo's viewer (needs a display)")
+    p.add_argument("task", help="task file (TOML), e.g. tasks/line_disturbed.toml")
+    p.add_argument("--controller", choices=controllers.names(), default=controllers.MRC)
+    p.add_argument(
+        "--speed",
+        type=_number(float, 0.0, low_open=True),
+        default=1.0,
+        help="simulated seconds per wall-clock second (> 0; default 1: real time)",
+    )
+    p.set_defaults(func=_cmd_view)
 
     p = sub.add_parser("sweep", help="run a disturbance sweep (resumable) into a folder")
     p.add_argument("spec", help="sweep spec (TOML), e.g. tasks/sweep_current.toml")
