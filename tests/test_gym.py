@@ -25,7 +25,7 @@ gymnasium = pytest.importorskip(
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import hydroarm.gym as hgym  # noqa: E402
-from hydroarm import experiment, taskfile  # noqa: E402
+from hydroarm import experiment, lyapunov, taskfile  # noqa: E402
 from hydroarm.episode import Episode, run_episode  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -196,6 +196,8 @@ def test_mrc_through_gym_gets_the_metrics_of_hydroarm_run() -> None:
     run_exp = dataclasses.replace(exp, env=dataclasses.replace(exp.env, seed=seed))
     theirs = experiment.run(run_exp, controllers=["mrc"])["mrc"]
     got = experiment.episode_metrics(run_exp.env, ours)
+    # hydroarm run adds the paper's Lyapunov function along the MRC's run
+    got.update(lyapunov.of_episode(run_exp.env, ours, run_exp.mrc, run_exp.observer).metrics())
     assert got.keys() == theirs.keys()
     for key, value in theirs.items():
         assert got[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
