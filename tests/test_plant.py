@@ -28,7 +28,11 @@ def torque_profile(t: float) -> np.ndarray:
 
 
 def test_open_loop_trajectory_matches_analytic_rk4(make_plant: PlantFactory) -> None:
-    """10 s, RK4 at 1 ms on both sides, the paper's disturbed case (payload and current)."""
+    """4 s, RK4 at 1 ms on both sides, the paper's disturbed case (payload and current).
+
+    (The 10 s version of this comparison is ``hydroarm compare``'s and the native
+    tests'; 4 s keeps the suite's time in bounds with the arm still moving by radians.)
+    """
     arm = ArmParams.paper(payload=10.0)
     water = Water().with_current(0.5, sideslip=math.radians(45), attack=math.radians(45))
     model, data = make_plant(arm, water, mode="paper", timestep=DT, integrator="RK4")
@@ -38,14 +42,14 @@ def test_open_loop_trajectory_matches_analytic_rk4(make_plant: PlantFactory) -> 
     assert np.array_equal(data.qpos, q0)
     q, qd = q0.copy(), np.zeros(3)
     worst = 0.0
-    steps = 10_000
+    steps = 4_000
     for k in range(steps):
         tau = torque_profile(k * DT)
         data.ctrl[:] = tau
         mujoco.mj_step(model, data)
         q, qd = analytic.step_rk4(q, qd, tau, DT)
         worst = max(worst, float(np.abs(data.qpos - q).max()))
-    assert data.time == pytest.approx(10.0)
+    assert data.time == pytest.approx(4.0)
     # the arm really moved (several radians), so agreement is not trivial
     assert np.abs(q - q0).max() > 0.5
     assert worst < 1e-6
