@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 from perfdoc import ROOT, interleaved, load_average, publish
 
-from hydroarm import episode, experiment, plots, taskfile, video
+from hydroarm import controllers, episode, experiment, plots, taskfile, video
 from hydroarm.suite import build_environment
 
 TASK = ROOT / "tasks" / "line_disturbed.toml"
@@ -87,7 +87,7 @@ def main() -> int:
     env = exp.env
     edits = (video.path_markers(experiment.path_points(env)),)
     episodes, models = {}, {}
-    for name in ("mrc", "pid"):
+    for name in (controllers.MRC, controllers.PID):
         episodes[name], models[name] = episode.run_episode(
             env, experiment.make_policy(exp, name), extra_spec_edits=edits
         )
@@ -96,12 +96,12 @@ def main() -> int:
         circle, extra_spec_edits=(video.path_markers(experiment.path_points(circle)),)
     )[0].physics.model.ptr
 
-    ep, model = episodes["mrc"], models["mrc"]
+    ep, model = episodes[controllers.MRC], models[controllers.MRC]
     decor = {
         "tool": ep.p,
         "desired": ep.p_des,
-        "label": plots.controller_label("mrc"),
-        "colour": plots.controller_rgb("mrc"),
+        "label": plots.controller_label(controllers.MRC),
+        "colour": plots.controller_rgb(controllers.MRC),
         "current": np.array(model.opt.wind),
     }
     frame = video.render_frames(model, ep.time[:2], ep.q[:2])[0]
