@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rendering import gl_unavailable
 
 import hydroarm
 from hydroarm import cli, lyapunov, metrics, plots, taskfile
@@ -40,19 +41,6 @@ def short_task(tmp_path: Path, duration: float = DURATION, **replace: str) -> Pa
     path = tmp_path / "short.toml"
     path.write_text(text)
     return path
-
-
-def gl_unavailable() -> str | None:
-    """Why no OpenGL context can be made here (None: it can)."""
-    import mujoco
-
-    try:
-        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
-        renderer = mujoco.Renderer(model, height=8, width=8)
-        renderer.close()
-    except Exception as exc:  # noqa: BLE001 - any GL failure
-        return f"no OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {exc}"
-    return None
 
 
 def all_files(folder: Path) -> list[str]:

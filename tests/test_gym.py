@@ -23,6 +23,7 @@ gymnasium = pytest.importorskip(
 )
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
+from rendering import gl_unavailable  # noqa: E402
 
 import hydroarm.gym as hgym  # noqa: E402
 from hydroarm import experiment, lyapunov, taskfile  # noqa: E402
@@ -39,18 +40,6 @@ EXPECTED_CHECKER_WARNINGS = (
     "A Box observation space maximum value is infinity",
     "For Box action spaces, we recommend using a symmetric and normalized space",
 )
-
-
-def gl_unavailable() -> str | None:
-    """Why no OpenGL context can be made here (None: it can)."""
-    import mujoco
-
-    try:
-        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
-        mujoco.Renderer(model, height=8, width=8).close()
-    except Exception as exc:  # noqa: BLE001 - any GL failure
-        return f"no OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {exc}"
-    return None
 
 
 @pytest.mark.parametrize(("env_id", "spec"), SHIPPED, ids=[i for i, _ in SHIPPED])

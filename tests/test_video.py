@@ -2,26 +2,15 @@
 
 from __future__ import annotations
 
-import os
-
 import mujoco
 import numpy as np
 import pytest
+from rendering import gl_unavailable
 
 from hydroarm import plant, video
 
 TRAIL_RGB = (31, 119, 180)  # matplotlib's tab:blue, the MRC's colour
 H, W = 360, 480
-
-
-def gl_unavailable() -> str | None:
-    """Why no OpenGL context can be made here (None: it can)."""
-    try:
-        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
-        mujoco.Renderer(model, height=8, width=8).close()
-    except Exception as exc:  # noqa: BLE001 - any GL failure
-        return f"no OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {exc}"
-    return None
 
 
 needs_gl = pytest.mark.skipif(gl_unavailable() is not None, reason=str(gl_unavailable()))
