@@ -22,6 +22,11 @@ interleaved repeats (the least disturbed by other load).
     the plant stepping (with the episode's recording, ``mj_step`` in chunks),
     the task (driver, sensor, reference, reward), the environment build, and the
     rest (dm_control's loop, the episode's bookkeeping and record arrays).
+(d) The environment's own floor: the same episode with a policy that costs nothing
+    (:class:`Replay`, the MRC episode's commands played back, open loop: the same
+    plant trajectory bit for bit, checked). What the dm_control loop, the task
+    (driver, sensor, reference, reward) and the recording cost over the bare plant,
+    with no controller at all: no controller in Python can bring (a)/(b) below it.
 
 The targets: (a)/(b) ≤ 2 for both controllers with the controller's model on MuJoCo
 (issues 10, 17), on tasks/line_ideal.toml and, measured the same way beside it,
@@ -75,6 +80,45 @@ class Clock:
                 self.total[name] = self.total.get(name, 0.0) + time.perf_counter() - t0
 
         return timed
+
+
+class Replay:
+    """A policy that costs nothing: a recorded episode's commands, played back open loop.
+
+    Its estimate is the measurement (no observer). Run on the task that recorded
+    ``commands``, the plant follows the recorded episode's trajectory exactly.
+    """
+
+    def __init__(self, commands: np.ndarray) -> None:
+        self.commands = commands
+        self.k = 0
+        self._q = np.zeros(commands.shape[1])
+
+    def reset(self, obs: Mapping[str, np.ndarray]) -> None:
+        self.k = 0
+        self._q = np.asarray(obs["joint_pos"])
+
+    def __call__(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        self._q = obs["joint_pos"]
+        command = self.commands[self.k]
+        self.k += 1
+        return command
+
+    @property
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._q, np.zeros_like(self._q)
+
+
+def replay_run(exp: taskfile.Experiment, recorded: episode.Episode) -> Callable[[], None]:
+    """(d) The episode with :class:`Replay` of ``recorded``'s commands (checked to match)."""
+    replayed, _ = episode.run_episode(exp.env, Replay(recorded.command))
+    if not np.array_equal(replayed.q, recorded.q):
+        raise RuntimeError(f"{exp.source}: the replay left the recorded trajectory")
+
+    def run() -> None:
+        episode.run_episode(exp.env, Replay(recorded.command))
+
+    return run
 
 
 class TimedPolicy:
@@ -221,14 +265,17 @@ def main() -> int:
         ep_a, _ = episode.run_episode(exp_a.env, experiment.make_policy(exp_a, controllers.MRC))
         alpha_runs[f"episode_alpha{k}"] = episode_run(exp_a)
         alpha_runs[f"bare_alpha{k}"] = bare_plant_run(exp_a, ep_a.motor_command)
+        alpha_runs[f"replay_alpha{k}"] = replay_run(exp_a, ep_a)
     clocks: list[Clock] = []
     samples = interleaved_samples(
         {
             **alpha_runs,
             "episode": episode_run(exp),
             "bare": bare_plant_run(exp, ep.motor_command),
+            "replay": replay_run(exp, ep),
             "episode_disturbed": episode_run(disturbed),
             "bare_disturbed": bare_plant_run(disturbed, ep_d.motor_command),
+            "replay_disturbed": replay_run(disturbed, ep_d),
             "episode_analytic": episode_run(analytic),
             "episode_pid": episode_run(exp, controllers.PID),
             "instrumented": instrumented_run(exp, clocks),
@@ -246,6 +293,11 @@ def main() -> int:
         values = samples[key]
         return f"{min(values):.3f} / {statistics.median(values):.3f} / {max(values):.3f}"
 
+    def floor_text(replay_key: str, bare_key: str) -> str:
+        """(d)/(b): the bests' ratio, and the per-round median in brackets."""
+        lo, mid, _ = spread(replay_key, bare_key)
+        return f"{best[replay_key] / best[bare_key]:.2f} ({mid:.2f})"
+
     spread_ideal, spread_disturbed = (
         spread("episode", "bare"),
         spread("episode_disturbed", "bare_disturbed"),
@@ -256,13 +308,15 @@ def main() -> int:
         lo, mid, hi = spread(f"episode_alpha{k}", f"bare_alpha{k}")
         r = best[f"episode_alpha{k}"] / best[f"bare_alpha{k}"]
         name = path.relative_to(ROOT).as_posix()
+        floor = floor_text(f"replay_alpha{k}", f"bare_alpha{k}")
         alpha_rows.append(
             f"| `{name}` | {seconds(f'episode_alpha{k}')} | {seconds(f'bare_alpha{k}')} "
-            f"| {r:.2f} | {lo:.2f} / {mid:.2f} / {hi:.2f} |"
+            f"| {r:.2f} | {lo:.2f} / {mid:.2f} / {hi:.2f} | {floor} |"
         )
         alpha_ratios.append(
             f"alpha5 {path.stem} episode / bare plant (a)/(b): {r:.2f}; per round min "
-            f"{lo:.2f} median {mid:.2f} max {hi:.2f}"
+            f"{lo:.2f} median {mid:.2f} max {hi:.2f}; replay (no controller) / bare plant "
+            f"(d)/(b): {floor}"
         )
     for path, exp_s in ((TASK, exp), *zip(ALPHA, alpha, strict=True)):
         plant_steps = round(exp_s.env.control_period / exp_s.env.timestep)
@@ -323,14 +377,21 @@ def main() -> int:
         "over its bare plant, measured side by side. Wall times best / median / worst.",
         "",
         "| task | (a) episode [s] | (b) bare plant [s] | (a)/(b) of the bests "
-        "| (a)/(b) per round: min / median / max |",
-        "|---|---:|---:|---:|---:|",
+        "| (a)/(b) per round: min / median / max | (d)/(b): no controller (median) |",
+        "|---|---:|---:|---:|---:|---:|",
         f"| `tasks/line_ideal.toml` | {seconds('episode')} | {seconds('bare')} | {ratio:.2f} "
-        f"| {spread_ideal[0]:.2f} / {spread_ideal[1]:.2f} / {spread_ideal[2]:.2f} |",
+        f"| {spread_ideal[0]:.2f} / {spread_ideal[1]:.2f} / {spread_ideal[2]:.2f} "
+        f"| {floor_text('replay', 'bare')} |",
         f"| `tasks/line_disturbed.toml` | {seconds('episode_disturbed')} "
         f"| {seconds('bare_disturbed')} | {ratio_disturbed:.2f} "
-        f"| {spread_disturbed[0]:.2f} / {spread_disturbed[1]:.2f} / {spread_disturbed[2]:.2f} |",
+        f"| {spread_disturbed[0]:.2f} / {spread_disturbed[1]:.2f} / {spread_disturbed[2]:.2f} "
+        f"| {floor_text('replay_disturbed', 'bare_disturbed')} |",
         *alpha_rows,
+        "",
+        "(d) is the same episode with a policy that costs nothing (the MRC episode's "
+        "commands played back open loop, the plant's trajectory checked equal): the "
+        "dm_control loop, the task's driver, sensor, reference and reward, and the "
+        "recording, with no controller. No controller in Python brings (a)/(b) below it.",
         "",
         "Plant steps and the controller's model steps per control period (counted): "
         + "; ".join(steps_text)
@@ -365,6 +426,9 @@ def main() -> int:
         f"disturbed episode / bare plant (a)/(b): {ratio_disturbed:.2f}; per round min "
         f"{spread_disturbed[0]:.2f} median {spread_disturbed[1]:.2f} max {spread_disturbed[2]:.2f}",
         *alpha_ratios,
+        f"replay (no controller) / bare plant (d)/(b), line_ideal: {floor_text('replay', 'bare')}",
+        f"replay (no controller) / bare plant (d)/(b), line_disturbed: "
+        f"{floor_text('replay_disturbed', 'bare_disturbed')}",
         f"PID episode / bare plant: {t_pid / t_bare:.2f}",
         f"episode with the analytic model / bare plant: {t_analytic / t_bare:.2f}",
         f"real-time factor of the episode (simulated s / wall s): {rtf:.2f}",
