@@ -258,3 +258,27 @@ def test_any_arms_per_period_work_reuses_its_data_and_elements_with_the_same_res
         model.inverse_dynamics(q, qd, qdd), rebuilt.inverse_dynamics(q, qd, qdd)
     )
     np.testing.assert_array_equal(model.mass_matrix(q), rebuilt.mass_matrix(q))
+
+
+def test_any_arms_reference_is_its_quintic_spline_with_the_derivatives() -> None:
+    # ArmReference.sample evaluates the spline's pieces in one product instead of three
+    # scipy BSpline calls; it must be the spline, q̇_d and q̈_d its derivatives, at the
+    # knots, between them and at the ends (an independent evaluation: scipy's BSpline)
+    from hydroarm import arms
+
+    arm = arms.load("alpha5")
+    traj = trajectories.Line((0.20, -0.10, 0.68), (0.24, 0.10, 0.60), 10.0)
+    ref = trajectories.JointReference(arm, traj)
+    spline = ref._spline  # noqa: SLF001 - the test's independent reference
+    d1, d2 = spline.derivative(1), spline.derivative(2)
+    inner = np.linspace(0.0, traj.duration, 997)[1:-1]
+    for t in [*ref.times[1:-1], *inner, 1e-9, traj.duration - 1e-9]:
+        q, qd, qdd = ref.sample(float(t))
+        assert q.shape == qd.shape == qdd.shape == (arm.n,)
+        np.testing.assert_allclose(q, spline(t), rtol=1e-13, atol=1e-14)
+        np.testing.assert_allclose(qd, d1(t), rtol=1e-12, atol=1e-13)
+        np.testing.assert_allclose(qdd, d2(t), rtol=1e-11, atol=1e-12)
+    # outside the path it holds its ends at rest, as before
+    q, qd, qdd = ref.sample(traj.duration + 1.0)
+    np.testing.assert_array_equal(q, ref.knots[-1])
+    assert not qd.any() and not qdd.any()

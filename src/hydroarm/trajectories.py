@@ -39,6 +39,7 @@ is a frozen dataclass with a ``duration`` field and ``sample(t)``, decorated wit
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import functools
 import math
@@ -772,8 +773,21 @@ class ArmReference(JointReference):
         self.times = times
         self.knots = Q
         self._spline = make_interp_spline(times, Q, k=5, bc_type=(ends[0], ends[1]))
-        self._d1 = self._spline.derivative(1)
-        self._d2 = self._spline.derivative(2)
+        # the same spline as one quintic per knot interval (highest power first),
+        # evaluated with its two derivatives in one product per sample: scipy's three
+        # BSpline calls cost more than the task's whole reference otherwise
+        # (the Taylor coefficients of each piece at its left knot, from the spline's
+        # own derivatives there)
+        self._breaks = times[:-1]
+        self._coefficients = np.stack(
+            [
+                self._spline.derivative(d)(self._breaks) / math.factorial(d)
+                if d
+                else self._spline(self._breaks)
+                for d in range(5, -1, -1)
+            ],
+            axis=1,
+        )  # (m, 6, n)
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d [rad], q̇_d [rad/s], q̈_d [rad/s²]) at time t [s], each (n,).
@@ -784,11 +798,18 @@ class ArmReference(JointReference):
         if t <= 0.0 or t >= self.traj.duration:
             q = self.knots[0] if t <= 0.0 else self.knots[-1]
             return q.copy(), np.zeros(self.arm.n), np.zeros(self.arm.n)
-        return (
-            np.asarray(self._spline(t)),
-            np.asarray(self._d1(t)),
-            np.asarray(self._d2(t)),
+        i = min(max(bisect.bisect_right(self._breaks, t) - 1, 0), len(self._breaks) - 1)
+        h = t - float(self._breaks[i])
+        h2 = h * h
+        powers = np.array(
+            [
+                [h2 * h2 * h, h2 * h2, h2 * h, h2, h, 1.0],
+                [5.0 * h2 * h2, 4.0 * h2 * h, 3.0 * h2, 2.0 * h, 1.0, 0.0],
+                [20.0 * h2 * h, 12.0 * h2, 6.0 * h, 2.0, 0.0, 0.0],
+            ]
         )
+        q, qd, qdd = powers @ self._coefficients[i]
+        return q, qd, qdd
 
     def positions(self, times: np.ndarray) -> np.ndarray:
         """q_d (N, n) [rad] at the times (N,) [s]."""
