@@ -219,3 +219,73 @@ def test_an_arm_file_rides_where_vehicle_mount_places_it(tmp_path: Path) -> None
     vehicle = data.body(uplant.VEHICLE)
     offset = vehicle.xmat.reshape(3, 3).T @ (data.body(name).xpos - vehicle.xpos)
     np.testing.assert_allclose(offset, lower, atol=1e-12)
+
+
+# issue 17 (strut): the strut under the vehicle is the paper arm's mount, not the vehicle's
+
+
+def _vehicle_geoms(model: mujoco.MjModel) -> dict[str, int]:
+    body = model.body(uplant.VEHICLE).id
+    return {model.geom(g).name: g for g in range(model.ngeom) if model.geom_bodyid[g] == body}
+
+
+def test_the_strut_is_visual_so_removing_it_changes_no_physics() -> None:
+    """The paper arm's model without its strut: the same masses, inertias and motion."""
+    model = uplant.build_model(UVMSParams.default())
+    strut = model.geom(uplant.STRUT)
+    assert strut.contype[0] == strut.conaffinity[0] == 0  # no contact
+    bare = uplant.build_model(
+        UVMSParams.default(), edit_spec=(lambda spec: spec.delete(spec.geom(uplant.STRUT)),)
+    )
+    assert uplant.STRUT not in _vehicle_geoms(bare) and bare.ngeom == model.ngeom - 1
+    for name in ("body_mass", "body_inertia", "body_ipos", "body_iquat"):
+        np.testing.assert_array_equal(getattr(bare, name), getattr(model, name), err_msg=name)
+    qpos = []
+    for m in (model, bare):
+        data = mujoco.MjData(m)
+        mujoco.mj_resetDataKeyframe(m, data, m.key("home").id)
+        data.ctrl[:8] = np.linspace(-20.0, 30.0, 8)  # thrusters: the vehicle moves
+        data.qvel[6:] = (0.5, -0.3, 0.2)
+        for _ in range(300):
+            mujoco.mj_step(m, data)
+        qpos.append(data.qpos.copy())
+    np.testing.assert_array_equal(qpos[1], qpos[0])
+    assert np.linalg.norm(qpos[0][:3] - model.key("home").qpos[:3]) > 1e-3  # it did move
+
+
+def _strut_in_base(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """The strut's position and axes in the arm's base frame at the home pose."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_kinematics(model, data)
+    base = data.body(f"{uplant.ARM_PREFIX}base")
+    R = base.xmat.reshape(3, 3)
+    strut = data.geom(uplant.STRUT)
+    return R.T @ (strut.xpos - base.xpos), R.T @ strut.xmat.reshape(3, 3)
+
+
+def test_the_strut_rides_with_the_paper_arm_only() -> None:
+    """Paper arm: the file's strut to the bit, moved with its mount; no other arm has it."""
+    paper = uplant.build_model(UVMSParams.default())
+    # the file's strut (the default mount is the file's), between the frame and the pedestal
+    np.testing.assert_array_equal(paper.geom(uplant.STRUT).pos, [-0.25, 0.0, -0.2])
+    at_home = _strut_in_base(paper)
+    np.testing.assert_allclose(at_home[0], [0.0, 0.0, 0.15], rtol=0, atol=1e-15)
+    # the paper arm elsewhere (turned and moved): its strut stays on it
+    mount = Mount(position=(0.2, -0.1, -0.4), quat=(0.95, 0.1, -0.2, 0.15))
+    moved = uplant.build_model(dataclasses.replace(UVMSParams.default(), mount=mount))
+    for got, want in zip(_strut_in_base(moved), at_home, strict=True):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    # the Alpha on the Hinsdale vehicle, the vehicle alone: no strut, nothing at its place
+    for params in (nominal_system(config.load(TASK)), UVMSParams(arm=None)):
+        model = uplant.build_model(params)
+        geoms = _vehicle_geoms(model)
+        assert uplant.STRUT not in geoms
+        assert not any(np.allclose(model.geom_pos[g], [-0.25, 0.0, -0.2]) for g in geoms.values())
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "tasks").glob("uvms_*.toml")), ids=lambda p: p.name)
+def test_each_uvms_task_shows_the_strut_only_with_the_paper_arm(path: Path) -> None:
+    exp = config.load(path)
+    model = uplant.build_model(nominal_system(exp), exp.arm.env.water())
+    assert (uplant.STRUT in _vehicle_geoms(model)) == exp.arm.env.is_paper_arm

@@ -52,6 +52,10 @@
       <geom name="bar_bottom" size="0.03 0.28 0.01" pos="0.15 0 -0.11"/>
       <geom name="tube" type="cylinder" size="0.065 0.17" pos="0 0 0.04" zaxis="1 0 0"
             material="tube"/>
+      <!-- the paper arm's mount: a visual bracket (the inertial overrides its mass) from
+           the frame's bottom to the top of the arm's pedestal at `arm_mount`; the plant
+           moves it with the mount and deletes it with arm.xml's arm when another arm
+           (or none) rides the vehicle -->
       <geom name="strut" size="0.02 0.02 0.1" pos="-0.25 0 -0.2" material="thruster"/>
       <!-- the trim (hydroarm.uvms.params.Trim): sized and placed by the plant for the
            payload; massless here (the plant adds their mass to the vehicle's) -->

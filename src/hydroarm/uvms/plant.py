@@ -39,12 +39,15 @@ from hydroarm import hydro, plant
 from hydroarm.arms.model import ArmModel
 from hydroarm.params import GRAVITY, Water
 from hydroarm.plant import Backend, HydroRecord, Mode, PlantError
-from hydroarm.uvms.params import UVMSParams
+from hydroarm.uvms.params import Mount, UVMSParams
 
 #: The arm's name prefix in uvms.xml.
 ARM_PREFIX = "arm/"
 VEHICLE = "vehicle"
 THRUSTER_NAMES = tuple(f"thruster{i}" for i in range(1, 9))
+#: The paper arm's mount in uvms.xml: a visual bracket above the frame ``arm_mount``, moved
+#: with the mount, deleted with the arm when another arm (or none) rides the vehicle.
+STRUT = "strut"
 #: Named sensors of uvms.xml: the vehicle's pose (world frame) and body-frame velocities.
 VEHICLE_SENSORS = ("vehicle_pos", "vehicle_quat", "vehicle_linvel", "vehicle_angvel")
 
@@ -155,10 +158,10 @@ def build_spec(
     ``fixed_vehicle`` removes the vehicle's free joint: the vehicle is welded to the
     world where the keyframe ``home`` puts it (the arm on a fixed base, for checks).
     The paper's arm is arm.xml's, its parameters written in
-    (:func:`hydroarm.plant.apply_arm`); any other arm (an
-    :class:`~hydroarm.arms.ArmModel`) is attached whole at the mount frame
-    ``arm_mount`` by :func:`hydroarm.plant.attach_arm`, its file's world frame at the
-    mount, in place of arm.xml's.
+    (:func:`hydroarm.plant.apply_arm`), its mount's :data:`STRUT` moved with it; any
+    other arm (an :class:`~hydroarm.arms.ArmModel`) is attached whole at the mount
+    frame ``arm_mount`` by :func:`hydroarm.plant.attach_arm`, its file's world frame at
+    the mount, in place of arm.xml's (and without its strut).
     """
     return _build_spec(
         params,
@@ -205,6 +208,7 @@ def _build_spec(
         )
     else:
         plant.apply_arm(spec, params.arm, hydro_mode, prefix=ARM_PREFIX)
+        _carry_to_mount(spec.geom(STRUT), spec.frame("arm_mount"), params.mount)
 
     body = spec.body(VEHICLE)
     mass, com, inertia = vehicle_rigid_body(params)
@@ -271,12 +275,37 @@ def _build_spec(
     return spec, records
 
 
+def _carry_to_mount(geom: mujoco.MjsGeom, frame: mujoco.MjsFrame, mount: Mount) -> None:
+    """Move ``geom`` (vehicle frame) with the arm's mount from ``frame``'s pose to ``mount``.
+
+    T_geom ← T_mount · T_frame⁻¹ · T_geom; at the file's own mount nothing changes (the
+    model is the file's to the bit).
+    """
+    old_pos, old_quat = np.array(frame.pos, float), np.array(frame.quat, float)
+    new_pos, new_quat = np.array(mount.position), np.array(mount.quat)
+    if np.array_equal(old_pos, new_pos) and np.array_equal(old_quat, new_quat):
+        return
+    inv_pos, inv_quat = np.zeros(3), np.zeros(4)
+    mujoco.mju_negPose(inv_pos, inv_quat, old_pos, old_quat)
+    rel_pos, rel_quat = np.zeros(3), np.zeros(4)
+    mujoco.mju_mulPose(rel_pos, rel_quat, new_pos, new_quat, inv_pos, inv_quat)
+    pos, quat = np.zeros(3), np.zeros(4)
+    geom_pos, geom_quat = np.array(geom.pos, float), np.array(geom.quat, float)
+    mujoco.mju_mulPose(pos, quat, rel_pos, rel_quat, geom_pos, geom_quat)
+    geom.pos, geom.quat = pos.tolist(), quat.tolist()
+
+
 def _remove_arm(spec: mujoco.MjSpec) -> None:
-    """Delete the arm's bodies, actuators and sensors (names ``arm/…``) from ``spec``."""
+    """Delete the paper arm from ``spec``: its bodies, actuators and sensors and its mount.
+
+    The arm's elements are those named ``arm/…``; its mount is the visual bracket
+    :data:`STRUT` under the vehicle, on which no other arm sits.
+    """
     for element in [*spec.sensors, *spec.actuators]:
         if element.name.startswith(ARM_PREFIX):
             spec.delete(element)
     spec.delete(spec.body(f"{ARM_PREFIX}base"))
+    spec.delete(spec.geom(STRUT))
 
 
 def build_model(
