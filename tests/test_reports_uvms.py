@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -40,3 +41,38 @@ def test_bad_arguments_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         report.main(["--out", "report.txt"])
     assert exc.value.code == 2
+
+
+def test_thruster_section_runs_each_scheme_again_with_the_other_model(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # the section re-runs the shipped task's schemes with only [vehicle] thruster_model
+    # changed, and shows both side by side with what changed (made-up metrics, no episodes)
+    from hydroarm.uvms import config
+
+    exp = config.load(report.ALPHA5_TASK)
+    assert exp.vehicle.thruster_model == "t200"
+    seen = []
+
+    def fake_runs(task, schemes, seeds, *, progress):
+        seen.append((task.vehicle.thruster_model, schemes, seeds))
+        assert dataclasses.replace(task.vehicle, thruster_model="t200") == exp.vehicle
+        assert task.arm == exp.arm
+        return {
+            s: [{"status": "diverged at 3.0 s (x)", "thrust_saturated_fraction": 0.5}] * seeds
+            for s in schemes
+        }
+
+    monkeypatch.setattr(report, "run_schemes", fake_runs)
+    shipped = {
+        s: [{"status": "ok", "thrust_saturated_fraction": 0.1, "tool_max_m": 0.05}] * 2
+        for s in exp.vehicle.schemes
+    }
+    lines = report.thruster_section([(exp, shipped)], 2, progress=False)
+    assert seen == [("article", tuple(exp.vehicle.schemes), 2)]
+    text = "\n".join(lines)
+    assert "`tasks/uvms_alpha5_station_line.toml`:" in text
+    for scheme in exp.vehicle.schemes:
+        assert f"| {scheme}, t200 | 2/2 ok |" in text
+        assert f"| {scheme}, article | 0/2 ok |" in text
+        assert f"{scheme} 2/2 → 0/2 runs ok, allocation saturated 10 → 50 % (medians)" in text

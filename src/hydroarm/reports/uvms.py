@@ -129,12 +129,87 @@ def status_lines(runs: dict[str, list[dict]]) -> list[str]:
     return lines
 
 
-def alpha5_section(seeds: int, *, progress: bool = True) -> list[str]:
-    """The Alpha-class arm on the Hinsdale configuration (issue 18 item 6): markdown lines."""
+def task_name(exp: UVMSExperiment) -> str:
+    """The task file's path, relative to the repository where it is in it."""
+    path = Path(exp.source).resolve()
+    return path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
+
+
+def with_thrusters(exp: UVMSExperiment, model: str) -> UVMSExperiment:
+    """``exp`` with ``[vehicle] thruster_model`` replaced."""
+    return dataclasses.replace(exp, vehicle=dataclasses.replace(exp.vehicle, thruster_model=model))
+
+
+def thruster_section(
+    tasks: list[tuple[UVMSExperiment, dict[str, list[dict]]]],
+    seeds: int,
+    *,
+    progress: bool = True,
+    model: str = "article",
+) -> list[str]:
+    """Each task's schemes run again with the article's thrusters, beside the shipped runs.
+
+    Args:
+        tasks: (the task as shipped, its runs by scheme) for each task compared.
+        seeds: seeds 0 … seeds − 1, as the shipped runs.
+        progress: print each run's status to stderr.
+        model: the thruster model compared with the shipped one.
+
+    Returns:
+        Markdown lines: one table per task (each scheme with either thruster model) and
+        a line per task saying what changed.
+    """
+    lines = [
+        "## The thrusters: the T200 datasheet model (shipped) against "
+        f'`thruster_model = "{model}"`',
+        "",
+        "The same tasks, seeds and gains (designed for the T200 model), the thrusters "
+        f'replaced by `[vehicle] thruster_model = "{model}"` (von Benzon et al.\'s '
+        "third-order response, ±30.6 N against the T200's 51.5 / −40.2 N: docs/uvms.md). "
+        "Columns as above.",
+        "",
+    ]
+    for exp, shipped in tasks:
+        other = run_schemes(with_thrusters(exp, model), tuple(shipped), seeds, progress=progress)
+        rows: dict[str, list[dict]] = {}
+        for scheme in shipped:
+            rows[f"{scheme}, {exp.vehicle.thruster_model}"] = shipped[scheme]
+            rows[f"{scheme}, {model}"] = other[scheme]
+        said = []
+        for scheme in shipped:
+            pair = (shipped[scheme], other[scheme])
+            ok = [sum(r["status"] == "ok" for r in runs) for runs in pair]
+            sat = [
+                statistics.median(r.get("thrust_saturated_fraction", math.nan) for r in runs) * 100
+                for runs in pair
+            ]
+            said.append(
+                f"{scheme} {ok[0]}/{seeds} → {ok[1]}/{seeds} runs ok, allocation saturated "
+                f"{sat[0]:.0f} → {sat[1]:.0f} % (medians)"
+            )
+        lines += [
+            f"`{task_name(exp)}`:",
+            "",
+            *station_table(rows),
+            "",
+            f"- {exp.vehicle.thruster_model} → {model}: " + "; ".join(said) + ".",
+            "",
+        ]
+    return lines
+
+
+def alpha5_section(
+    seeds: int, *, progress: bool = True, runs: dict[str, list[dict]] | None = None
+) -> list[str]:
+    """The Alpha-class arm on the Hinsdale configuration (issue 18 item 6): markdown lines.
+
+    ``runs``: the task's runs by scheme if made already (else they are run here).
+    """
     from hydroarm.uvms.stability import arm_inertia_ratios
 
     exp = config.load(ALPHA5_TASK)
-    runs = run_schemes(exp, exp.vehicle.schemes, seeds, progress=progress)
+    if runs is None:
+        runs = run_schemes(exp, exp.vehicle.schemes, seeds, progress=progress)
     env, cur = exp.arm.env, exp.arm.env.current
     ratios = arm_inertia_ratios(exp)
     low, high = ratios["tolerated"]
@@ -200,8 +275,15 @@ def alpha5_section(seeds: int, *, progress: bool = True) -> list[str]:
 
 def report(seeds: int, *, progress: bool = True, alpha5_only: bool = False) -> str:
     """Run everything and return the markdown text (``alpha5_only``: that section alone)."""
+    alpha5 = config.load(ALPHA5_TASK)
+    alpha5_runs = run_schemes(alpha5, alpha5.vehicle.schemes, seeds, progress=progress)
     if alpha5_only:
-        return "\n".join(alpha5_section(seeds, progress=progress))
+        return "\n".join(
+            [
+                *alpha5_section(seeds, runs=alpha5_runs),
+                *thruster_section([(alpha5, alpha5_runs)], seeds, progress=progress),
+            ]
+        )
     station = config.load(STATION_TASK)
     schemes = tuple(s for s in SCHEMES if s != "free_floating")
     runs = run_schemes(station, schemes, seeds, progress=progress)
@@ -250,7 +332,8 @@ def report(seeds: int, *, progress: bool = True, alpha5_only: bool = False) -> s
         )
         + f"; free floating {free_res['wall_s']:.0f} s.",
         "",
-        *alpha5_section(seeds, progress=progress),
+        *alpha5_section(seeds, runs=alpha5_runs),
+        *thruster_section([(station, runs), (alpha5, alpha5_runs)], seeds, progress=progress),
     ]
     return "\n".join(lines).rstrip("\n") + "\n"
 
