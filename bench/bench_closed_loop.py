@@ -261,8 +261,16 @@ def main() -> int:
     ep_d, _ = episode.run_episode(disturbed.env, experiment.make_policy(disturbed, controllers.MRC))
     alpha = [taskfile.load(path) for path in ALPHA]
     alpha_runs = {}
+    coarse_change = {}
     for k, exp_a in enumerate(alpha):
         ep_a, _ = episode.run_episode(exp_a.env, experiment.make_policy(exp_a, controllers.MRC))
+        # the same episode with one RK4 step of the controller's model per prediction
+        coarse = dataclasses.replace(exp_a, options=dataclasses.replace(exp_a.options, substeps=1))
+        ep_c, _ = episode.run_episode(coarse.env, experiment.make_policy(coarse, controllers.MRC))
+        shipped_m = experiment.episode_metrics(exp_a.env, ep_a)
+        coarse_m = experiment.episode_metrics(coarse.env, ep_c)
+        coarse_change[k] = (shipped_m["task_rms_after_cut"], coarse_m["task_rms_after_cut"])
+        alpha_runs[f"coarse_alpha{k}"] = episode_run(coarse)
         alpha_runs[f"episode_alpha{k}"] = episode_run(exp_a)
         alpha_runs[f"bare_alpha{k}"] = bare_plant_run(exp_a, ep_a.motor_command)
         alpha_runs[f"replay_alpha{k}"] = replay_run(exp_a, ep_a)
@@ -392,6 +400,19 @@ def main() -> int:
         "commands played back open loop, the plant's trajectory checked equal): the "
         "dm_control loop, the task's driver, sensor, reference and reward, and the "
         "recording, with no controller. No controller in Python brings (a)/(b) below it.",
+        "",
+        "With one RK4 step of the controller's model per prediction (`[controller] "
+        "substeps = 1` instead of the shipped 5: 2 model steps per period instead of 10), "
+        "the Alpha-class arm's episodes cost "
+        + ", ".join(
+            f"{best[f'coarse_alpha{k}'] / best[f'bare_alpha{k}']:.2f}× "
+            f"(`{path.relative_to(ROOT).as_posix()}`; its task RMS after 2 s "
+            f"{coarse_change[k][1] * 1e3:.2g} mm against the shipped "
+            f"{coarse_change[k][0] * 1e3:.2g} mm)"
+            for k, path in enumerate(ALPHA)
+        )
+        + " their bare plant: not a shipped setting (the stability analysis assumes an "
+        "exact prediction), a measure of what the model's steps cost.",
         "",
         "Plant steps and the controller's model steps per control period (counted): "
         + "; ".join(steps_text)
