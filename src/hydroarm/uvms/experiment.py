@@ -47,7 +47,6 @@ __all__ = [
     "episode_metrics",
     "run",
     "transient_cutoff",
-    "vehicle_attitude_deg",
     "vehicle_toml",
 ]
 
@@ -90,12 +89,6 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if len(x) else math.nan
 
 
-def vehicle_attitude_deg(qpos: np.ndarray) -> np.ndarray:
-    """(N, 3) roll, pitch, yaw [deg] (Z-Y-X) of the vehicle in each row of ``qpos`` (N, nq)."""
-    quats = np.asarray(qpos, dtype=float)[:, 3:7]
-    return np.degrees(np.array([uplant.roll_pitch_yaw(q) for q in quats]).reshape(-1, 3))
-
-
 def episode_metrics(ep: UVMSEpisode, t_cut: float) -> dict[str, float]:
     """The metrics of one episode (see :data:`UNITS`).
 
@@ -112,7 +105,7 @@ def episode_metrics(ep: UVMSEpisode, t_cut: float) -> dict[str, float]:
     if t[-1] < t_cut:
         t_cut = 0.5 * (t[0] + t[-1])
     drift = np.linalg.norm(ep.qpos[:, :3] - ep.station, axis=1)
-    rpy = vehicle_attitude_deg(ep.qpos)
+    rpy = uplant.vehicle_attitude_deg(ep.qpos)
     res = {
         "duration_s": float(t[-1] - t[0]),
         "tool_rms_m": _rms(tool),

@@ -409,3 +409,9 @@ def roll_pitch_yaw(quat: np.ndarray) -> np.ndarray:
     roll to 0 and warns.
     """
     return Rotation.from_quat(np.asarray(quat, float), scalar_first=True).as_euler("ZYX")[::-1]
+
+
+def vehicle_attitude_deg(qpos: np.ndarray) -> np.ndarray:
+    """(N, 3) roll, pitch, yaw [deg] (Z-Y-X) of the vehicle in each row of ``qpos`` (N, nq)."""
+    quats = np.asarray(qpos, dtype=float)[:, 3:7]
+    return np.degrees(np.array([roll_pitch_yaw(q) for q in quats]).reshape(-1, 3))

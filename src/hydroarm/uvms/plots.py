@@ -16,7 +16,6 @@ import numpy as np
 
 from hydroarm.plots import note_empty, path_3d_axes, plt, save
 from hydroarm.uvms import plant as uplant
-from hydroarm.uvms.experiment import vehicle_attitude_deg
 
 #: Scheme → (matplotlib colour, legend label).
 SCHEME_STYLE = {
@@ -75,7 +74,7 @@ def plot_vehicle(episodes: dict, path: str | os.PathLike[str], *, title: str) ->
     for name, ep in episodes.items():
         colour, label = scheme_style(name)
         drift = ep.qpos[:, :3] - ep.station
-        rpy = vehicle_attitude_deg(ep.qpos)
+        rpy = uplant.vehicle_attitude_deg(ep.qpos)
         for j in range(3):
             axes[j, 0].plot(ep.time, drift[:, j], color=colour, label=label)
             axes[j, 1].plot(ep.time, rpy[:, j], color=colour, label=label)
