@@ -496,6 +496,30 @@ CASES: dict[str, Case] = {
         2,
         ("task.toml", "no [hinsdale] table"),
     ),
+    # issue 18 (heave): the heave set's keys and bounds are refused by name like the others
+    "validate hinsdale unknown heave key": Case(
+        ("validate", "hinsdale", "--params", "{task}", "--out", "{out}", "--quiet"),
+        2,
+        ("task.toml", "[hinsdale]", "no key 'heave_damping'", "trans_quadratic"),
+        "[hinsdale]\nheave_damping = 2.0\n",
+    ),
+    "validate hinsdale heave damping out of bounds": Case(
+        ("validate", "hinsdale", "--params", "{task}", "--out", "{out}", "--quiet"),
+        2,
+        ("task.toml", "[hinsdale]", "trans_quadratic", "not in"),
+        "[hinsdale]\ntrans_quadratic = 0.0\n",
+    ),
+    "validate hinsdale current not a number": Case(
+        ("validate", "hinsdale", "--params", "{task}", "--out", "{out}", "--quiet"),
+        2,
+        ("task.toml", "[hinsdale]", "current_x", "must be a number"),
+        '[hinsdale]\ncurrent_x = "fast"\n',
+    ),
+    "identify --heave-iterations -1": Case(
+        ("identify", "--heave-iterations", "-1", "--out", "{out}.toml", "--quiet"),
+        2,
+        ("--heave-iterations", ">= 0"),
+    ),
     "identify a test trial in training": Case(
         ("identify", "--trials", "003-0", "012-0", "--out", "{out}.toml", "--quiet"),
         2,

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -152,6 +152,16 @@ class Params:
         joint_lead: the joint record's clock against the IMU's: the joints are at
             the recorded angle of time t + joint_lead at time t [s] (a transport or
             time-stamping delay of the arm's states).
+        buoyancy_offset: a vertical force added to the fixed forces at the vehicle
+            frame's origin (where the source applies the vehicle's weight), + up [N]:
+            the error of the configuration's net buoyancy (:data:`HEAVE`).
+        trans_linear: scale of the vehicle's linear translational damping, every axis
+            (:data:`HEAVE`).
+        trans_quadratic: scale of its quadratic translational damping.
+        current_x: the pool water's velocity along the pool frame's x [m/s]: whatever
+            pushes the vehicle steadily sideways (a circulation, the tether), as a
+            uniform current the vehicle's and the links' drag act against.
+        current_y: the same along the pool frame's y [m/s].
         damping: ``"as_run"`` (:data:`DAMPING_AS_RUN`) or ``"as_named"``.
     """
 
@@ -163,10 +173,15 @@ class Params:
     imu_roll: float = 0.0
     imu_pitch: float = 0.0
     joint_lead: float = 0.0
+    buoyancy_offset: float = 0.0
+    trans_linear: float = 1.0
+    trans_quadratic: float = 1.0
+    current_x: float = 0.0
+    current_y: float = 0.0
     damping: str = "as_run"
 
     def __post_init__(self) -> None:
-        for f in FITTED:
+        for f in PARAMETERS:
             value = getattr(self, f)
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ParameterError(f"hinsdale parameter {f} must be finite, got {value!r}")
@@ -176,13 +191,14 @@ class Params:
         if self.damping not in ("as_run", "as_named"):
             raise ParameterError(f"hinsdale damping {self.damping!r}: choose as_run or as_named")
 
-    def vector(self) -> np.ndarray:
-        """The fitted parameters in :data:`FITTED` order."""
-        return np.array([getattr(self, f) for f in FITTED], dtype=float)
+    def vector(self, names: Sequence[str] | None = None) -> np.ndarray:
+        """The parameters ``names`` (default :data:`FITTED`) as a vector."""
+        return np.array([getattr(self, f) for f in names or FITTED], dtype=float)
 
-    def with_vector(self, x: np.ndarray) -> Params:
-        """A copy with the :data:`FITTED` parameters ``x``."""
-        return dataclasses.replace(self, **{f: float(v) for f, v in zip(FITTED, x, strict=True)})
+    def with_vector(self, x: np.ndarray, names: Sequence[str] | None = None) -> Params:
+        """A copy with the parameters ``names`` (default :data:`FITTED`) set to ``x``."""
+        pairs = zip(names or FITTED, x, strict=True)
+        return dataclasses.replace(self, **{f: float(v) for f, v in pairs})
 
 
 def buoyancy(params: Params) -> tuple[float, np.ndarray]:
@@ -190,14 +206,16 @@ def buoyancy(params: Params) -> tuple[float, np.ndarray]:
 
     With W = m g at the rigid centre of mass c_g (MuJoCo's gravity), the buoyancy
     F_b = ΣF_i + W at c_b = (ΣF_i c_i + W c_g)/F_b reproduces the sum and first moment
-    of :data:`FORCES` and the arm base's buoyancy; the
-    parameters' centre-of-buoyancy offsets move the vehicle's own buoyancy (13.082 kg).
+    of :data:`FORCES`, the arm base's buoyancy and ``buoyancy_offset`` (at the
+    origin); the parameters' centre-of-buoyancy offsets move the vehicle's own
+    buoyancy (13.082 kg).
     """
     shift = np.array([params.cob_dx, params.cob_dy, params.cob_dz])
     forces = [
         (f.force, np.array(f.point) + (shift if f.name == "vehicle buoyancy" else 0.0))
         for f in FORCES
     ]
+    forces.append((params.buoyancy_offset, np.zeros(3)))
     base = DENSITY * ARMBASE_VOLUME * GRAVITY
     forces.append((base, np.array(MOUNT) + np.array(ARMBASE_COB)))
     weight = RIGID_MASS * GRAVITY
@@ -206,12 +224,19 @@ def buoyancy(params: Params) -> tuple[float, np.ndarray]:
     return total, moment / total
 
 
-#: The parameters ``hydroarm identify`` fits, in order.
+#: The attitude set: what ``hydroarm identify`` fits first, on the roll and pitch errors.
 FITTED = (
     "cob_dx", "cob_dy", "cob_dz", "rot_damping", "link_drag", "imu_roll", "imu_pitch",
     "joint_lead",
 )  # fmt: skip
-#: Their bounds (a centimetre-scale shift; down to the as-named damping's 1/100; 5°).
+#: The heave set: what it fits then, the attitude set held, on the position errors.
+HEAVE = ("buoyancy_offset", "trans_linear", "trans_quadratic", "current_x", "current_y")
+#: Every number of the ``[hinsdale]`` table, in its order.
+PARAMETERS = FITTED + HEAVE
+#: The bounds: attitude set a centimetre-scale shift, down to the as-named damping's
+#: 1/100, 5°, half a second; heave set ±2 N (the DVL's weight in water is 0.69 N), up to
+#: 1000 × the as-run translational damping (the as-named heave damping is 74 × and 24 ×
+#: its linear and quadratic terms), ±0.1 m/s (four times the trials' drift).
 BOUNDS = {
     "cob_dx": (-0.02, 0.02),
     "cob_dy": (-0.02, 0.02),
@@ -221,6 +246,11 @@ BOUNDS = {
     "imu_roll": (-0.09, 0.09),
     "imu_pitch": (-0.09, 0.09),
     "joint_lead": (-0.5, 0.5),
+    "buoyancy_offset": (-2.0, 2.0),
+    "trans_linear": (0.0, 1000.0),
+    "trans_quadratic": (0.1, 1000.0),
+    "current_x": (-0.1, 0.1),
+    "current_y": (-0.1, 0.1),
 }
 UNITS = {
     "cob_dx": "m",
@@ -231,6 +261,31 @@ UNITS = {
     "imu_roll": "rad",
     "imu_pitch": "rad",
     "joint_lead": "s",
+    "buoyancy_offset": "N",
+    "trans_linear": "",
+    "trans_quadratic": "",
+    "current_x": "m/s",
+    "current_y": "m/s",
+}
+#: What each parameter means physically (docs/validation.md's table).
+MEANINGS = {
+    "cob_dx": "the vehicle's own centre of buoyancy moved forward",
+    "cob_dy": "… moved left",
+    "cob_dz": "… moved up (a longer righting arm)",
+    "rot_damping": "scale of the rotational damping as run (4.03, 6.22, 5.18 N·m·s; "
+    "18.18, 21.66, 36.99 N·m·s²)",
+    "link_drag": "scale of the arm links' quadratic drag",
+    "imu_roll": "the IMU's mounting roll: it reads the vehicle's roll plus this",
+    "imu_pitch": "the IMU's mounting pitch",
+    "joint_lead": "the joint record's clock lag behind the IMU's",
+    "buoyancy_offset": "net buoyancy added at the vehicle's origin (+ up): the error of "
+    "the configuration's +0.028 N (errata H6)",
+    "trans_linear": "scale of the linear translational damping as run (0.07 N·s/m, every axis)",
+    "trans_quadratic": "scale of the quadratic translational damping as run "
+    "(1.55 N·s²/m², every axis)",
+    "current_x": "uniform water velocity along the pool's x: what pushes the vehicle "
+    "steadily sideways (a circulation or the tether)",
+    "current_y": "… along the pool's y",
 }
 #: The table of the task file that holds identified values.
 TABLE = "hinsdale"
@@ -242,7 +297,7 @@ def identified_path() -> Path:
 
 
 def params_from_table(table: Mapping[str, Any], where: str) -> Params:
-    """:class:`Params` from a task file's ``[hinsdale]`` table (keys of :data:`FITTED`).
+    """:class:`Params` from a task file's ``[hinsdale]`` table (keys of :data:`PARAMETERS`).
 
     Raises:
         ParameterError: an unknown key, or a value not a finite number within
@@ -250,9 +305,9 @@ def params_from_table(table: Mapping[str, Any], where: str) -> Params:
     """
     values = {}
     for key, value in table.items():
-        if key not in FITTED and key != "damping":
+        if key not in PARAMETERS and key != "damping":
             raise ParameterError(
-                f"{where}: [{TABLE}] has no key {key!r}; known: {', '.join(FITTED)}, damping"
+                f"{where}: [{TABLE}] has no key {key!r}; known: {', '.join(PARAMETERS)}, damping"
             )
         if key != "damping" and (isinstance(value, bool) or not isinstance(value, (int, float))):
             raise ParameterError(f"{where}: [{TABLE}] {key} must be a number, got {value!r}")

@@ -65,13 +65,21 @@ class Plant:
     variant: str
 
 
-def water() -> Water:
-    """The pool: fresh water of the study's density, still."""
-    return Water(density=config.DENSITY)
+def water(params: Params | None = None) -> Water:
+    """The pool: fresh water of the study's density, still but for ``params``' current.
+
+    The current (``current_x``, ``current_y``) is in the world frame, the pool's.
+    """
+    params = Params() if params is None else params
+    return Water(density=config.DENSITY, current=(params.current_x, params.current_y, 0.0))
 
 
 def vehicle_hydro(params: Params, variant: str) -> hydro.LinkHydro:
-    """The vehicle's record: added mass, damping and buoyancy volume (at CO, body axes)."""
+    """The vehicle's record: added mass, damping and buoyancy volume (at CO, body axes).
+
+    ``trans_linear`` and ``trans_quadratic`` scale the translational damping's linear and
+    quadratic terms, ``rot_damping`` both rotational ones.
+    """
     damping = config.DAMPING_AS_RUN if params.damping == "as_run" else config.DAMPING_AS_NAMED
     force, _ = buoyancy(params)
     added = np.concatenate([config.ADDED_MASS, config.added_inertia()])
@@ -79,8 +87,8 @@ def vehicle_hydro(params: Params, variant: str) -> hydro.LinkHydro:
         added = np.zeros(6)
     return hydro.LinkHydro(
         added_mass=added,
-        skin_friction=np.array(damping["linear"]),
-        drag=np.array(damping["quadratic"]),
+        skin_friction=params.trans_linear * np.array(damping["linear"]),
+        drag=params.trans_quadratic * np.array(damping["quadratic"]),
         lift=np.zeros(3),
         volume=force / (config.DENSITY * config.GRAVITY),
         cob=np.zeros(3),
@@ -120,7 +128,7 @@ def build(
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r}; choose one of {VARIANTS}")
     arm = arms.load("alpha5")
-    fluid = water()
+    fluid = water(params)
     spec = mujoco.MjSpec()
     spec.modelname = "hinsdale_uvms"
     spec.compiler.degree = False
@@ -203,3 +211,20 @@ def equilibrium(p: Plant, q: np.ndarray, duration: float = 60.0) -> np.ndarray:
     from hydroarm.uvms.plant import roll_pitch_yaw
 
     return roll_pitch_yaw(d.qpos[3:7])[:2]
+
+
+def net_buoyancy(p: Plant, q: np.ndarray | None = None) -> float:
+    """The plant's net vertical force at rest [N], + up: every buoyancy less every weight.
+
+    The vehicle level at the origin, the joints at ``q`` (default zero) and every
+    velocity zero: the free joint's world-z generalised force of the water (buoyancy)
+    less that of gravity. Independent of ``q`` and of the attitude (all the forces are
+    vertical).
+    """
+    m = p.model
+    d = mujoco.MjData(m)
+    d.qpos[3:7] = [1, 0, 0, 0]
+    if q is not None:
+        d.qpos[p.qpos] = q
+    mujoco.mj_forward(m, d)
+    return float(d.qfrc_passive[2] - d.qfrc_bias[2])
