@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -205,10 +206,13 @@ def test_a_trial_in_the_original_format_runs_with_the_same_command(tmp_path: Pat
 
 
 def test_the_identified_table_round_trips(tmp_path: Path) -> None:
-    fitted = config.Params(cob_dx=0.001, rot_damping=0.4, imu_pitch=-0.01)
+    fitted = config.Params(
+        cob_dx=0.001, rot_damping=0.4, imu_pitch=-0.01, buoyancy_offset=-0.12,
+        trans_linear=12.0, trans_quadratic=37.5, current_x=0.004, current_y=-0.011,
+    )  # fmt: skip
     fit = identify.Fit(
         params=fitted,
-        sigma={f: 0.1 for f in config.FITTED},
+        sigma={f: 0.1 for f in config.PARAMETERS},
         evaluations=3,
         cost_before=2.0,
         cost_after=1.0,
@@ -216,12 +220,107 @@ def test_the_identified_table_round_trips(tmp_path: Path) -> None:
         test_after=(0.8, 0.9),
         training=data.TRAINING,
         test=data.TEST,
+        heave_evaluations=4,
+        position_cost_before=0.5,
+        position_cost_after=0.05,
+        test_attitude_stage=(0.81, 0.91),
+        test_position=(0.4, 0.41, 0.06),
     )
     path = tmp_path / "fit.toml"
     identify.write_table(fit, path)
     assert config.read_params(path) == fitted
-    assert identify.read_confidence(path)["cob_dx"] == 0.1
+    assert identify.read_confidence(path)["trans_quadratic"] == 0.1
     assert "1.50 → 0.90" in identify.read_summary(path)
+    assert "0.400 → 0.060 m" in identify.read_summary(path)
+    assert identify.read_fit(path)["test_median_position_rmse_m"] == [0.4, 0.41, 0.06]
+    # a table without the heave set (the attitude stage's) reads as the published heave set
+    path.write_text("[hinsdale]\ncob_dx = 0.001\n")
+    assert config.read_params(path) == config.Params(cob_dx=0.001)
+
+
+def test_the_heave_parameters_move_the_simulated_position_as_physics_says() -> None:
+    trial = _shipped("012-3")  # the shortest trial (12.8 s)
+    runs = {
+        name: replay.replay(trial, model.build(config.Params(**kw)))
+        for name, kw in {
+            "published": {},
+            "buoyant": {"buoyancy_offset": 0.2},
+            "heavy": {"buoyancy_offset": -0.2},
+            "damped": {"trans_linear": 300.0, "trans_quadratic": 300.0},
+            "current": {"trans_linear": 300.0, "trans_quadratic": 300.0, "current_x": 0.05},
+        }.items()
+    }
+    z = {k: r.sim_pos[-1, 2] - r.sim_pos[0, 2] for k, r in runs.items()}
+    # 0.2 N more buoyancy on about 31 kg (rigid, added and arm) for 12.7 s: + ~0.5 m
+    assert 0.3 < z["buoyant"] - z["published"] < 0.7
+    assert z["heavy"] - z["published"] == pytest.approx(z["published"] - z["buoyant"], rel=0.1)
+    # damping brakes the start's rise (0.03 m/s) that the published model coasts on
+    assert abs(z["damped"]) < 0.5 * abs(z["published"])
+    # a current along the pool's +x carries the damped vehicle along +x
+    dx = runs["current"].sim_pos[-1, 0] - runs["damped"].sim_pos[-1, 0]
+    assert 0.1 < dx < 0.05 * 12.8
+    # the forces act at the vehicle's origin: the attitude barely moves (< 0.05 deg)
+    gap = np.degrees(np.abs(runs["buoyant"].sim - runs["published"].sim)).max()
+    assert gap < 0.05
+    # the net buoyancy: the configuration's +0.028 N (errata H6), plus the offset
+    base = model.net_buoyancy(model.build())
+    assert base == pytest.approx(0.028, abs=0.001)
+    offset = model.net_buoyancy(model.build(config.Params(buoyancy_offset=0.2)))
+    assert offset - base == pytest.approx(0.2, abs=1e-9)
+
+
+def _synthetic(trial: data.Trial, params: config.Params) -> data.Trial:
+    """``trial`` with its motion capture replaced by the replay of ``params``."""
+    r = replay.replay(trial, model.build(params))
+    quat = np.stack([np.interp(r.time, trial.mocap_time, trial.mocap_quat[:, k])
+                     for k in range(4)], axis=1)  # fmt: skip
+    quat /= np.linalg.norm(quat, axis=1)[:, None]
+    start = trial.window[0]
+    keep = trial.imu_time >= start
+    v0 = (r.sim_pos[1] - r.sim_pos[0]) / (r.time[1] - r.time[0])
+    first = r.sim_pos[0] - v0 * (r.time[0] - start)  # the line back to the window's start
+    return dataclasses.replace(
+        trial, mocap_time=np.concatenate([[start], r.time]),
+        mocap_pos=np.concatenate([first[None], r.sim_pos]),
+        mocap_quat=np.concatenate([quat[:1], quat]),
+        imu_time=trial.imu_time[keep], imu_quat=trial.imu_quat[keep],
+        imu_rate=trial.imu_rate[keep],
+    )  # fmt: skip
+
+
+def test_the_heave_stage_recovers_known_heave_parameters() -> None:
+    truth = config.Params(buoyancy_offset=0.15, trans_quadratic=80.0)
+    trial = _synthetic(_shipped("012-3"), truth)
+    stage = identify.fit_stage(
+        identify.position_residuals, [trial], config.Params(),
+        ("buoyancy_offset", "trans_quadratic"), max_iterations=8,
+    )  # fmt: skip
+    # within the synthetic start's own mismatch (its initial velocity is refitted from
+    # the replayed positions: 2 mm RMS at the truth) and the valley between the two
+    assert stage.cost_after < 2e-3 * stage.cost_before
+    assert stage.params.buoyancy_offset == pytest.approx(0.15, rel=0.2)
+    assert stage.params.trans_quadratic == pytest.approx(80.0, rel=0.15)
+    assert stage.params.cob_dx == 0.0  # the attitude set held
+
+
+def test_identify_fits_both_sets_and_validate_reads_its_table(tmp_path: Path) -> None:
+    out = tmp_path / "fit.toml"
+    argv = ["identify", "--trials", "012-3", "--test", "015-0", "--max-iterations", "2",
+            "--heave-iterations", "2", "--out", str(out), "--quiet"]  # fmt: skip
+    assert cli.main(argv) == 0
+    params = config.read_params(out)
+    assert params.trans_quadratic != 1.0 and params.cob_dz != 0.0
+    fit = identify.read_fit(out)
+    assert fit["heave_evaluations"] >= len(config.HEAVE) + 1
+    assert len(fit["test_median_position_rmse_m"]) == 3
+    val = tmp_path / "val"
+    argv = ["validate", "hinsdale", "--trials", "015-0", "--params", str(out), "--out", str(val)]
+    assert cli.main([*argv, "--quiet"]) == 0
+    doc = json.loads((val / "validation.json").read_text())
+    assert doc["settings"]["parameters"]["trans_quadratic"] == params.trans_quadratic
+    assert (
+        doc["identification"]["test_median_position_rmse_m"] == fit["test_median_position_rmse_m"]
+    )
 
 
 def test_the_shipped_identified_table_is_what_validate_reads() -> None:

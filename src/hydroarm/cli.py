@@ -446,20 +446,23 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     from hydroarm import outputs
-    from hydroarm.hinsdale import config, data, report
+    from hydroarm.hinsdale import config, data, identify, report
 
     folder = Path(args.data) if args.data else data.shipped_folder()
     codes = [data.check_code(c) for c in (args.trials or data.available(folder))]
     if not codes:
         raise UsageError(f"--data {folder}: no trials there")
+    fit = None
     if args.published:
         params = config.Params()
     else:
-        params = config.read_params(args.params or config.identified_path())
+        path = args.params or config.identified_path()
+        params = config.read_params(path)
+        fit = identify.read_fit(path)
     outputs.check_folder(args.out, "--out")
     with tqdm(total=len(codes), desc="validate hinsdale", unit="trial", disable=args.quiet) as bar:
         results = report.validate(folder, codes, params, progress=lambda _: bar.update())
-    report.write_outputs(results, params, args.out, str(folder))
+    report.write_outputs(results, params, args.out, str(folder), fit)
     med = report.to_json(results, params, str(folder))["median"]
     print(
         f"{len(results)} trials: median RMSE roll {med['roll_rmse_deg']:.2f} deg, pitch "
@@ -483,9 +486,15 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     training = [data.read_trial(folder, c) for c in train]
     held = [data.read_trial(folder, c) for c in test]
     total = args.max_iterations * (len(identify.config.FITTED) + 1) + 1
+    if args.heave_iterations:
+        total += args.heave_iterations * (len(identify.config.HEAVE) + 1) + 1
     with tqdm(total=total, desc="identify", unit="replay set", disable=args.quiet) as bar:
         fit = identify.identify(
-            training, held, max_iterations=args.max_iterations, progress=bar.update
+            training,
+            held,
+            max_iterations=args.max_iterations,
+            heave_iterations=args.heave_iterations,
+            progress=bar.update,
         )
     identify.write_table(fit, args.out)
     print(identify.summary(fit))
@@ -661,7 +670,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--test", nargs="+", metavar="CODE", help="held-out trials (012-0..015-1)")
     p.add_argument("--out", required=True, help="the task-file table to write (.toml)")
     p.add_argument(
-        "--max-iterations", type=_number(int, 1), default=6, help="Jacobians at most (6)"
+        "--max-iterations",
+        type=_number(int, 1),
+        default=6,
+        help="the attitude stage's Jacobians at most (6)",
+    )
+    p.add_argument(
+        "--heave-iterations",
+        type=_number(int, 0),
+        default=6,
+        help="the heave stage's Jacobians at most (6; 0: no heave stage)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_identify)

@@ -100,8 +100,15 @@ def _clean(d: dict) -> dict:
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
-def to_json(results: Sequence[TrialResult], params: Params, source: str) -> dict:
-    """The ``validation.json`` document (NaN written as null)."""
+def to_json(
+    results: Sequence[TrialResult], params: Params, source: str, fit: dict | None = None
+) -> dict:
+    """The ``validation.json`` document (NaN written as null).
+
+    ``fit`` is the parameters' ``[hinsdale_fit]`` table (the test trials' median roll,
+    pitch and position RMSE, published → identified), written as ``identification``
+    (null for the published configuration).
+    """
     trials = {}
     for r in results:
         entry = _clean(r.metrics)
@@ -117,6 +124,7 @@ def to_json(results: Sequence[TrialResult], params: Params, source: str) -> dict
         "trials": trials,
         "median": medians,
         "imu_mocap_floor": floor,
+        "identification": _clean_fit(fit),
         "settings": {
             "data": source,
             "parameters": dataclasses.asdict(params),
@@ -126,6 +134,18 @@ def to_json(results: Sequence[TrialResult], params: Params, source: str) -> dict
             "motion capture (pool frame, z up) where it has a sample within 0.1 s",
         },
     }
+
+
+def _clean_fit(fit: dict | None) -> dict | None:
+    if not fit:
+        return None
+
+    def clean(v: object) -> object:
+        if isinstance(v, list):
+            return [clean(x) for x in v]
+        return None if isinstance(v, float) and not math.isfinite(v) else v
+
+    return {k: clean(v) for k, v in fit.items()}
 
 
 def fmt(v: float, digits: int = 2) -> str:
@@ -212,13 +232,20 @@ def figure(result: TrialResult, path: Path) -> None:
 
 
 def write_outputs(
-    results: Sequence[TrialResult], params: Params, out: str | Path, source: str
+    results: Sequence[TrialResult],
+    params: Params,
+    out: str | Path,
+    source: str,
+    fit: dict | None = None,
 ) -> None:
-    """``OUT/validation.json``, ``OUT/table.md`` and ``OUT/<code>.png``, all or none."""
+    """``OUT/validation.json``, ``OUT/table.md`` and ``OUT/<code>.png``, all or none.
+
+    ``fit``: see :func:`to_json`.
+    """
     out = Path(out)
     with outputs.Staging() as stage:
         tmp = stage.folder(out)
-        doc = to_json(results, params, source)
+        doc = to_json(results, params, source, fit)
         (tmp / "validation.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
         (tmp / "table.md").write_text(table(results))
         names = ["validation.json", "table.md"]
