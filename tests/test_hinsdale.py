@@ -303,6 +303,14 @@ def test_the_heave_stage_recovers_known_heave_parameters() -> None:
     assert stage.params.cob_dx == 0.0  # the attitude set held
 
 
+def test_the_heave_stage_leaves_out_the_forced_starts() -> None:
+    trials = [data.read_shipped(data.shipped_path(SHIPPED, c)) for c in data.TRAINING]
+    free = {t.code for t in identify.free_starts(trials)}
+    assert set(data.TRAINING) - free == {"003-1", "005-1", "006-3", "009-1"}
+    p = model.build()
+    assert identify.start_speed(_shipped("009-1"), p) > 0.15  # 15 cm/s up, lost in a second
+
+
 def test_identify_fits_both_sets_and_validate_reads_its_table(tmp_path: Path) -> None:
     out = tmp_path / "fit.toml"
     argv = ["identify", "--trials", "012-3", "--test", "015-0", "--max-iterations", "2",

@@ -13,7 +13,8 @@ counts alike (the cost is the sum of the trials' mean squared errors):
    translational damping's scale, a horizontal current), the attitude set held at
    stage 1's values, on the position errors against motion capture (x, y, z in the
    pool frame, z up, [m], weighted by :data:`POSITION_WEIGHT`) together with the same
-   roll and pitch errors (:func:`heave_residuals`).
+   roll and pitch errors (:func:`heave_residuals`), on the training trials that start
+   freely (:data:`FORCED_START`).
 
 Two stages rather than one fit of both: the attitude set is fitted as before, on the
 attitude alone, so that the position's larger, slower errors (a start's transient
@@ -67,6 +68,13 @@ STEP = {k: v / 10.0 for k, v in SCALE.items()}
 #: training trials' median roll and pitch RMSE after the attitude stage (0.3°) over their
 #: median position RMSE (0.07 m), so that either's typical error counts alike.
 POSITION_WEIGHT = 5.0
+#: A training trial starting faster than this [m/s] (the replay's initial velocity, a
+#: line through the mocap's ±0.1 s) is left out of the heave stage: the free vehicle
+#: rises at 1–3 cm/s, and the four that start at 6–16 cm/s (003-1, 005-1, 006-3, 009-1)
+#: lose much of it within a second or two, a force of newtons the unactuated model does
+#: not have (the thrusters running down, or the vehicle let go): fitted, they would set
+#: the damping alone (nine tenths of the training position cost).
+FORCED_START = 0.05
 #: A diverged replay's residual: far from any fit (deg for the attitude, m for the position).
 DIVERGED = {"attitude": 1e3, "position": 10.0}
 
@@ -114,6 +122,7 @@ class Fit:
             attitude stage alone.
         test_position: test trials' median position RMSE [m]: published, after the
             attitude stage, after both.
+        heave_training: the training trials the heave stage fitted (the free starts).
     """
 
     params: Params
@@ -130,6 +139,7 @@ class Fit:
     position_cost_after: float = math.nan
     test_attitude_stage: tuple[float, float] = (math.nan, math.nan)
     test_position: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    heave_training: tuple[str, ...] = ()
 
 
 def _attitude_error(r: replay.Replay) -> np.ndarray:
@@ -175,6 +185,18 @@ def heave_residuals(trials: Sequence[data.Trial], params: Params) -> np.ndarray:
         r = replay.replay(t, p)
         out += [_attitude_error(r), POSITION_WEIGHT * _position_error(r)]
     return np.concatenate(out)
+
+
+def start_speed(trial: data.Trial, p: model.Plant) -> float:
+    """The speed [m/s] the replay of ``trial`` starts with (its initial velocity's norm)."""
+    t0 = trial.window[0] + replay.MARGIN
+    return float(np.linalg.norm(replay.initial_state(trial, p, t0)[1][:3]))
+
+
+def free_starts(trials: Sequence[data.Trial]) -> list[data.Trial]:
+    """The trials starting no faster than :data:`FORCED_START` (the heave stage's)."""
+    p = model.build()
+    return [t for t in trials if start_speed(t, p) <= FORCED_START]
 
 
 def median_rmse(trials: Sequence[data.Trial], params: Params) -> tuple[float, float]:
@@ -294,8 +316,9 @@ def identify(
     sigma = dict(att.sigma)
     fitted = att.params
     heave = None
-    if heave_iterations > 0:
-        heave = fit_stage(heave_residuals, training, fitted, config.HEAVE,
+    free = free_starts(training)
+    if heave_iterations > 0 and free:
+        heave = fit_stage(heave_residuals, free, fitted, config.HEAVE,
                           max_iterations=heave_iterations, progress=progress)  # fmt: skip
         fitted = heave.params
     sigma.update(heave.sigma if heave else {n: math.nan for n in config.HEAVE})
@@ -317,6 +340,7 @@ def identify(
         position_cost_after=heave.cost_after if heave else math.nan,
         test_attitude_stage=middle[:2],
         test_position=(before[2], middle[2], after[2]),
+        heave_training=tuple(t.code for t in free) if heave else (),
     )
 
 
@@ -341,7 +365,9 @@ def summary(fit: Fit) -> str:
     if fit.heave_evaluations:
         p = fit.test_position
         text += (
-            f" Heave set: {fit.heave_evaluations} more replays, training cost (attitude and "
+            f" Heave set: on the {len(fit.heave_training)} training trials that start "
+            f"freely (≤ {FORCED_START * 100:g} cm/s), {fit.heave_evaluations} more replays, "
+            "training cost (attitude and "
             f"{POSITION_WEIGHT:g}°/m × position) {fit.position_cost_before:.3g} → "
             f"{fit.position_cost_after:.3g} deg²; test median "
             f"position RMSE {p[0]:.3f} → {p[2]:.3f} m (published → identified; "
@@ -374,6 +400,7 @@ def write_table(fit: Fit, path: str | Path) -> None:
         f"training_cost_after_deg2 = {fit.cost_after!r}",
         f"test_median_rmse_before_deg = [{fit.test_before[0]!r}, {fit.test_before[1]!r}]",
         f"test_median_rmse_after_deg = [{fit.test_after[0]!r}, {fit.test_after[1]!r}]",
+        f"heave_training = {_toml_list(fit.heave_training)}",
         f"heave_evaluations = {fit.heave_evaluations}",
         f"position_weight_deg_per_m = {POSITION_WEIGHT!r}",
         f"training_heave_cost_before_deg2 = {_toml_float(fit.position_cost_before)}",
