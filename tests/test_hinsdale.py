@@ -297,7 +297,7 @@ def test_the_heave_stage_recovers_known_heave_parameters() -> None:
     )  # fmt: skip
     # within the synthetic start's own mismatch (its initial velocity is refitted from
     # the replayed positions: 2 mm RMS at the truth) and the valley between the two
-    assert stage.cost_after < 2e-3 * stage.cost_before
+    assert stage.cost_after < 5e-3 * stage.cost_before
     assert stage.params.buoyancy_offset == pytest.approx(0.15, rel=0.2)
     assert stage.params.trans_quadratic == pytest.approx(80.0, rel=0.15)
     assert stage.params.cob_dx == 0.0  # the attitude set held

@@ -8,13 +8,14 @@ from the library (nothing but the CLI and ``make validate`` runs it).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from hydroarm import outputs
-from hydroarm.hinsdale import config, data, model, replay
+from hydroarm.hinsdale import config, data, identify, model, replay
 from hydroarm.hinsdale.config import Params
 from hydroarm.hinsdale.report import (
     BASELINES,
@@ -30,11 +31,26 @@ from hydroarm.hinsdale.report import (
 
 
 def _params_table(params: Params, confidence: dict | None = None) -> str:
-    rows = ["| parameter | value | ± 1σ | unit |", "| --- | ---: | ---: | --- |"]
-    for f in config.FITTED:
-        sd = "–" if not confidence or f not in confidence else f"{confidence[f]:.3g}"
-        rows.append(f"| `{f}` | {getattr(params, f):.4g} | {sd} | {config.UNITS[f] or '–'} |")
+    rows = [
+        "| parameter | set | value | ± 1σ | unit | bounds | meaning |",
+        "| --- | --- | ---: | ---: | --- | --- | --- |",
+    ]
+    for f in config.PARAMETERS:
+        sd = confidence.get(f) if confidence else None
+        sd = "–" if sd is None or not math.isfinite(sd) else f"{sd:.3g}"
+        low, high = config.BOUNDS[f]
+        kind = "attitude" if f in config.FITTED else "heave"
+        rows.append(
+            f"| `{f}` | {kind} | {getattr(params, f):.4g} | {sd} | {config.UNITS[f] or '–'} | "
+            f"[{low:g}, {high:g}] | {config.MEANINGS[f]} |"
+        )
     return "\n".join(rows) + "\n"
+
+
+def attitude_set_only(params: Params) -> Params:
+    """``params`` with the heave set back at its published values (the attitude stage alone)."""
+    published = Params()
+    return dataclasses.replace(params, **{n: getattr(published, n) for n in config.HEAVE})
 
 
 def _medians(results: Sequence[TrialResult], codes: Sequence[str]) -> dict:
@@ -100,8 +116,15 @@ def config_table() -> str:
 
 def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult] | None,
              params: Params, confidence: dict | None, fit_text: str,
-             as_named: tuple[float, float] | None = None) -> str:  # fmt: skip
-    """The text of docs/validation.md from the published and identified replays."""
+             as_named: tuple[float, float] | None = None, *,
+             attitude_only: dict[str, dict] | None = None, heave: str = "",
+             hold: str = "", forced_test: Sequence[str] = ()) -> str:  # fmt: skip
+    """The text of docs/validation.md from the published and identified replays.
+
+    ``attitude_only``: the test trials' scores with the attitude set alone
+    (:func:`attitude_set_only`); ``heave``: :func:`heave_text`; ``hold``:
+    :func:`hold_mechanism`.
+    """
     test, train = data.TEST, data.TRAINING
     pub_test = _medians(published, test)
     lines = [
@@ -111,7 +134,7 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
         "docs/validation.md`) from the 26 shipped trials (`data/hinsdale2023/`); do not "
         "edit by hand. The model, its sources and its conventions: "
         "`src/hydroarm/hinsdale/` and the tables below; the source's disagreements: "
-        "[errata.md](errata.md) H1–H6.",
+        "[errata.md](errata.md) H1–H7.",
         "",
         "```sh",
         "hydroarm validate hinsdale --out out/hinsdale                 # identified parameters",
@@ -153,38 +176,65 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
     ]
     if identified is not None:
         idt = _medians(identified, test)
+        att = attitude_only or {}
+        forced = forced_test or []
+        att_med = {k: median([att[c][k] for c in test if c in att]) for k in replay.METRICS}
+        hold_pos = median([r.baselines["hold"]["position_rmse_m"] for r in published
+                           if r.code in test])  # fmt: skip
         lines += [
-            "## Results against the done-when targets (test trials, median RMSE vs the IMU)",
+            "## Results against the done-when targets (test trials, median RMSE)",
             "",
-            "| configuration | roll [°] | pitch [°] | target | beats `hold` on |",
-            "| --- | ---: | ---: | ---: | ---: |",
+            "Roll and pitch against the IMU, position against motion capture (pool frame).",
+            "",
+            "| configuration | roll [°] | pitch [°] | target | beats `hold` on | position [m] |",
+            "| --- | ---: | ---: | ---: | ---: | ---: |",
             f"| published | {fmt(pub_test['roll_rmse_deg'])} | "
             f"{fmt(pub_test['pitch_rmse_deg'])} | ≤ 1.0 | {pub_test['beats_hold']} of "
-            f"{pub_test['n']} |",
-            f"| identified | {fmt(idt['roll_rmse_deg'])} | {fmt(idt['pitch_rmse_deg'])} | "
-            f"≤ 0.5 | {idt['beats_hold']} of {idt['n']} |",
+            f"{pub_test['n']} | {fmt(pub_test['position_rmse_m'], 3)} |",
+            *(
+                [
+                    f"| identified, attitude set alone | {fmt(att_med['roll_rmse_deg'])} | "
+                    f"{fmt(att_med['pitch_rmse_deg'])} | ≤ 0.5 | | "
+                    f"{fmt(att_med['position_rmse_m'], 3)} |"
+                ]
+                if att
+                else []
+            ),
+            f"| identified{', both sets' if att else ''} | {fmt(idt['roll_rmse_deg'])} | "
+            f"{fmt(idt['pitch_rmse_deg'])} | ≤ 0.5 | {idt['beats_hold']} of {idt['n']} | "
+            f"{fmt(idt['position_rmse_m'], 3)} |",
             *(
                 [
                     f"| published, damping as named (errata H1) | {fmt(as_named[0])} | "
-                    f"{fmt(as_named[1])} | | |"
+                    f"{fmt(as_named[1])} | | | |"
                 ]
                 if as_named
                 else []
             ),
             f"| `hold` | {fmt(pub_test['hold_roll_rmse_deg'])} | "
-            f"{fmt(pub_test['hold_pitch_rmse_deg'])} | | |",
+            f"{fmt(pub_test['hold_pitch_rmse_deg'])} | | | {fmt(hold_pos, 3)} |",
             f"| IMU vs motion capture (floor) | {fmt(pub_test['floor_roll'])} | "
-            f"{fmt(pub_test['floor_pitch'])} | | |",
+            f"{fmt(pub_test['floor_pitch'])} | | | |",
             "",
             "## Identified parameters",
+            "",
+            "`hydroarm identify` fits in two stages on the training trials only "
+            "(`hydroarm.hinsdale.identify`): the attitude set on the roll and pitch errors "
+            "against the IMU, then the heave set, the attitude set held, on the position "
+            "errors against motion capture (x, y, z in the pool frame, z up; 5°/m) "
+            "together with the same roll and pitch errors. Two stages rather than one "
+            "fit: the attitude set stays what the attitude alone gives, so that the "
+            "position's larger, slower errors cannot pull it, and the heave set, which "
+            "turns the vehicle a little (its damping and current act at the vehicle's "
+            "origin while the arm hangs forward of it), keeps the attitude in its cost.",
             "",
             fit_text,
             "",
             _params_table(params, confidence),
-            "What the fit says: the vehicle's rotational damping as run (errata H1) is "
-            f"{1 / params.rot_damping:.0f} times too large for these trials (the published "
-            "model lags the measured attitude by a second or more: `validate`'s figure of "
-            "003-0); the "
+            "What the attitude set says: the vehicle's rotational damping as run (errata "
+            f"H1) is {1 / params.rot_damping:.0f} times too large for these trials (the "
+            "published model lags the measured attitude by a second or more: `validate`'s "
+            "figure of 003-0); the "
             f"joint record lags the IMU's clock by {params.joint_lead * 1000:.0f} ms; the "
             f"IMU reads {math.degrees(params.imu_roll):.2f}° more roll and "
             f"{math.degrees(params.imu_pitch):.2f}° more pitch than the vehicle's axes; "
@@ -194,8 +244,14 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             "The 1σ are from the Jacobian and too small (the samples' errors are "
             "correlated in time).",
             "",
+            *([heave, ""] if heave else []),
+            *([_position_table(published, identified, att, test), ""] if att else []),
+            *([_heave_effect(identified, att, test, forced), ""] if att else []),
+            "## Where `hold` beats the identified model",
+            "",
             _not_beaten(identified, test),
             "",
+            *([hold, ""] if hold else []),
         ]
     for title, results in (("published configuration", published),
                            ("identified parameters", identified)):  # fmt: skip
@@ -230,12 +286,75 @@ def _not_beaten(results: Sequence[TrialResult], codes: Sequence[str]) -> str:
     if not worse:
         return "The identified model beats `hold` in roll and pitch on every test trial."
     return (
-        "Not met: `hold` is as good as or better than the identified model on "
+        "`hold` is as good as or better than the identified model on "
         + ", ".join(worse)
-        + ": trials whose attitude barely moves, where `hold`'s error is below the "
-        "IMU–mocap floor. Position: the heave drifts by up to 1.9 m RMS on a few trials "
-        "(003-1, 009-1; errata H6); the position is not fitted."
+        + ": trials whose attitude barely moves. Why, from the model's rest attitude "
+        "(`hydroarm.hinsdale.model.equilibrium`, the joints held, as the IMU reads it) "
+        "and the IMU's first and last second:"
     )
+
+
+def _heave_effect(identified: Sequence[TrialResult], att: dict[str, dict],
+                  codes: Sequence[str], forced: Sequence[str]) -> str:  # fmt: skip
+    """What the heave set changes on the test trials, the free and the forced starts apart."""
+    rows = {r.code: r.metrics for r in identified if r.code in codes}
+
+    def delta(key: str, sel: Sequence[str]) -> list[float]:
+        return [rows[c][key] - att[c][key] for c in sel if c in rows and c in att]
+
+    free = [c for c in rows if c not in forced]
+    better = sum(1 for c in rows if rows[c]["position_rmse_m"] < att[c]["position_rmse_m"])
+    mean = {k: float(np.mean([d[c]["position_rmse_m"] for c in rows]))
+            for k, d in (("before", att), ("after", rows))}  # fmt: skip
+    dp_free, dp_forced = delta("pitch_rmse_deg", free), delta("pitch_rmse_deg", forced)
+    dr = delta("roll_rmse_deg", list(rows))
+    text = (
+        f"The heave set lowers the position RMSE on {better} of {len(rows)} test trials "
+        f"(mean {mean['before']:.3f} → {mean['after']:.3f} m; the median is the trial in "
+        "the middle, which it does not help). It changes the test trials' roll RMSE by "
+        f"{min(dr):+.2f} to {max(dr):+.2f}° and the pitch RMSE of those that start freely "
+        f"by {min(dp_free):+.2f} to {max(dp_free):+.2f}°"
+    )
+    if dp_forced:
+        text += (
+            f", of those that start forced ({', '.join(forced)}) by "
+            + ", ".join(f"{d:+.2f}" for d in dp_forced)
+            + "°: its damping brakes their start's excess speed at the vehicle's origin "
+            "while the arm's inertia hangs forward of it, which pitches the model, and "
+            "the IMU shows no such pitch (the force that slowed the real vehicle acted "
+            "elsewhere)"
+        )
+    pitch = {c: rows[c]["pitch_rmse_deg"] for c in rows}
+    middle = sorted(pitch, key=pitch.get)[len(pitch) // 2]
+    return text + (
+        f". The test trials' median pitch is {middle}'s "
+        f"({att[middle]['pitch_rmse_deg']:.2f} → {pitch[middle]:.2f}°)."
+    )
+
+
+def _position_table(published: Sequence[TrialResult], identified: Sequence[TrialResult],
+                    att: dict[str, dict], codes: Sequence[str]) -> str:  # fmt: skip
+    """Per test trial: position RMSE published → attitude set → both; the attitude's too."""
+    pub = {r.code: r.metrics for r in published}
+    rows = [
+        "Test trials, published → attitude set alone → both sets (the heave set's effect on "
+        "the attitude is the last two):",
+        "",
+        "| trial | position RMSE [m] | roll RMSE [°] | pitch RMSE [°] |",
+        "| --- | --- | --- | --- |",
+    ]
+    for r in identified:
+        if r.code not in codes:
+            continue
+        p, a, m = pub[r.code], att[r.code], r.metrics
+        rows.append(
+            f"| {r.code} | {fmt(p['position_rmse_m'], 3)} → {fmt(a['position_rmse_m'], 3)} → "
+            f"{fmt(m['position_rmse_m'], 3)} | {fmt(p['roll_rmse_deg'])} → "
+            f"{fmt(a['roll_rmse_deg'])} → {fmt(m['roll_rmse_deg'])} | "
+            f"{fmt(p['pitch_rmse_deg'])} → {fmt(a['pitch_rmse_deg'])} → "
+            f"{fmt(m['pitch_rmse_deg'])} |"
+        )
+    return "\n".join(rows) + "\n"
 
 
 def _arm_matters(results: Sequence[TrialResult]) -> str:
@@ -294,10 +413,226 @@ def _arm_matters(results: Sequence[TrialResult]) -> str:
     )
 
 
+# --- the heave set's physics and the trials `hold` wins -----------------------------------
+
+
+def drift_speeds(trials: Sequence[data.Trial]) -> np.ndarray:
+    """Each trial's mean velocity in the pool frame (n, 3) [m/s]: a line fit of its mocap."""
+    out = []
+    for t in trials:
+        t0, t1 = t.window
+        sel = (t.mocap_time >= t0 + replay.MARGIN) & (t.mocap_time <= t1)
+        out.append([np.polyfit(t.mocap_time[sel], t.mocap_pos[sel, k], 1)[0] for k in range(3)])
+    return np.array(out)
+
+
+def heave_facts(
+    params: Params,
+    training: Sequence[data.Trial],
+    test: Sequence[data.Trial] = (),
+    published: Sequence[TrialResult] = (),
+) -> dict:
+    """What the heave set means: net buoyancy [N], heave damping, terminal rise [m/s].
+
+    Also the forced starts (:data:`~hydroarm.hinsdale.identify.FORCED_START`) of
+    ``training`` and ``test``, and their share of the training trials' position MSE in
+    the ``published`` replays.
+    """
+    damping = config.DAMPING_AS_RUN if params.damping == "as_run" else config.DAMPING_AS_NAMED
+    lin = params.trans_linear * damping["linear"][2]
+    quad = params.trans_quadratic * damping["quadratic"][2]
+    net = model.net_buoyancy(model.build(params))
+    # d_l v + d_q v² = F: the steady rise of the net buoyancy against the heave damping
+    terminal = (-lin + math.sqrt(lin * lin + 4.0 * quad * max(net, 0.0))) / (2.0 * quad)
+    drift = drift_speeds(training)
+    published_plant = model.build(Params())
+    speeds = [(t.code, identify.start_speed(t, published_plant)) for t in training]
+    forced = [(c, v) for c, v in speeds if v > identify.FORCED_START]
+    mse = {r.code: r.metrics["position_rmse_m"] ** 2 for r in published}
+    names = {t.code for t in training}
+    total = sum(v for c, v in mse.items() if c in names)
+    return {
+        "forced": forced,
+        "forced_test": [
+            t.code for t in test if identify.start_speed(t, published_plant) > identify.FORCED_START
+        ],
+        "forced_share": sum(mse.get(c, 0.0) for c, _ in forced) / total if total else math.nan,
+        "free_max": max(v for _, v in speeds if v <= identify.FORCED_START),
+        "net": net,
+        "published_net": model.net_buoyancy(model.build(Params())),
+        "linear": lin,
+        "quadratic": quad,
+        "terminal": terminal,
+        "rise": float(np.median(drift[:, 2])),
+        "rise_range": (float(drift[:, 2].min()), float(drift[:, 2].max())),
+        "drift_xy": (float(np.median(drift[:, 0])), float(np.median(drift[:, 1]))),
+        "named": (config.DAMPING_AS_NAMED["linear"][2], config.DAMPING_AS_NAMED["quadratic"][2]),
+    }
+
+
+def heave_text(params: Params, facts: dict) -> str:
+    """The paragraph on what the heave set says physically."""
+    speed = math.hypot(params.current_x, params.current_y)
+    return (
+        "What the heave set says: the vehicle with the arm is "
+        f"{facts['net']:+.3f} N buoyant in the pool (the configuration's fixed forces and "
+        f"the arm: {facts['published_net']:+.3f} N, errata H6; `buoyancy_offset` "
+        f"{params.buoyancy_offset:+.3f} N); its heave damping is "
+        f"{facts['linear']:.3g} N·s/m and {facts['quadratic']:.3g} N·s²/m² "
+        f"(`trans_linear` {params.trans_linear:.3g} × the 0.07 and `trans_quadratic` "
+        f"{params.trans_quadratic:.3g} × the 1.55 as run; the "
+        f"translational numbers as named, errata H1, are {facts['named'][0]:g} and "
+        f"{facts['named'][1]:g}). Together they rise at {facts['terminal'] * 100:.1f} cm/s "
+        f"once steady, against the training trials' measured mean rise of "
+        f"{facts['rise'] * 100:.1f} cm/s (median of each trial's mean; "
+        f"{facts['rise_range'][0] * 100:.1f} to {facts['rise_range'][1] * 100:.1f} cm/s; "
+        "the rise grows through a trial, the vehicle still accelerating). The current, "
+        f"({params.current_x * 100:+.2f}, {params.current_y * 100:+.2f}) cm/s in the pool "
+        f"frame ({speed * 100:.2f} cm/s), is what carries the damped vehicle along its "
+        "measured sideways drift (training median "
+        f"({facts['drift_xy'][0] * 100:+.2f}, {facts['drift_xy'][1] * 100:+.2f}) cm/s, the "
+        "same direction on nearly every trial): a pool circulation or the tether's pull; "
+        "the data do not tell which. The heave set is fitted on the training trials "
+        f"that start at most {identify.FORCED_START * 100:g} cm/s fast (the others "
+        f"{facts['free_max'] * 100:.1f} cm/s at most); "
+        + ", ".join(f"{c} ({v * 100:.1f} cm/s)" for c, v in facts["forced"])
+        + " start faster and lose much of that speed within a second or two (009-1: "
+        "from 15 cm/s up to 4 cm/s), a force of newtons that the free, unactuated "
+        "model does not have (the thrusters running down, or the vehicle let go); "
+        f"fitted, those few would set the damping alone ({facts['forced_share'] * 100:.0f}% "
+        "of the training trials' position MSE with the published configuration). They "
+        + (
+            f"and the test trials that start so ({', '.join(facts['forced_test'])}) "
+            if facts["forced_test"]
+            else ""
+        )
+        + "keep a position error that the model cannot remove."
+    )
+
+
+def _imu_mean(trial: data.Trial, t0: float, t1: float) -> np.ndarray:
+    sel = (trial.imu_time >= t0) & (trial.imu_time <= t1)
+    return np.degrees(np.array([replay.roll_pitch_yaw(q)[:2] for q in trial.imu_quat[sel]]).mean(0))
+
+
+def _pose(trial: data.Trial, t: float) -> np.ndarray:
+    q = model.joint_angles(trial.joints)
+    return np.array([np.interp(t, trial.joint_time, q[:, k]) for k in range(4)])
+
+
+def hold_mechanism(
+    results: Sequence[TrialResult],
+    params: Params,
+    trials: dict[str, data.Trial],
+    codes: Sequence[str],
+    settle: float = 40.0,
+    attitude_only: dict[str, dict] | None = None,
+) -> str:
+    """Why ``hold`` beats the model on the trials of ``codes`` where it does (Markdown).
+
+    For each such trial and axis: the model's rest attitude (:func:`model.equilibrium`,
+    as the IMU reads it) at the arm's first and last pose against the IMU's first and
+    last second, and the IMU's reading on any other trial starting or ending in the
+    same pose (every joint within 2°).
+    """
+    p = model.build(params)
+    offset = np.degrees([params.imu_roll, params.imu_pitch])
+    rest: dict[bytes, np.ndarray] = {}
+
+    def rest_at(q: np.ndarray) -> np.ndarray:
+        key = np.round(q, 6).tobytes()
+        if key not in rest:
+            rest[key] = np.degrees(model.equilibrium(p, q, settle)) + offset
+        return rest[key]
+
+    ends = {}
+    for code, t in trials.items():
+        a, b = t.window[0] + replay.MARGIN, t.window[1]
+        ends[code] = {"start": (_pose(t, a), _imu_mean(t, a, a + 1.0)),
+                      "end": (_pose(t, b), _imu_mean(t, b - 1.0, b))}  # fmt: skip
+    lines = []
+    offsets, spreads, rates = [], [], []
+    for r in results:
+        if r.code not in codes:
+            continue
+        t = trials[r.code]
+        near = np.abs(t.imu_time - (t.window[0] + replay.MARGIN)) <= replay.MARGIN
+        rates.append(float(np.degrees(np.abs(t.imu_rate[near, :2]).mean(axis=0)).max()))
+        for k, axis in enumerate(("roll", "pitch")):
+            key = f"{axis}_rmse_deg"
+            if r.metrics[key] < r.baselines["hold"][key]:
+                continue
+            (q0, m0), (q1, m1) = ends[r.code]["start"], ends[r.code]["end"]
+            e0, e1 = rest_at(q0)[k], rest_at(q1)[k]
+            sim_end = float(np.degrees(np.nanmean(r.replay.sim[-20:, k])))
+            same = [
+                (f"the {which} of {c}", m[k])
+                for c, sides in ends.items()
+                for which, (q, m) in sides.items()
+                if (c, which) != (r.code, "start") and np.max(np.abs(np.degrees(q - q0))) < 2.0
+            ]
+            text = (
+                f"- **{r.code}, {axis}** (model {fmt(r.metrics[key])}°"
+                + (
+                    f", {fmt(attitude_only[r.code][key])}° with the attitude set alone"
+                    if attitude_only and r.code in attitude_only
+                    else ""
+                )
+                + f", `hold` {fmt(r.baselines['hold'][key])}°): the model's rest {axis} at "
+                f"the arm's first pose is {e0:.2f}°, the IMU reads {m0[k]:.2f}° over the "
+                f"first second ({e0 - m0[k]:+.2f}°); at its last pose {e1:.2f}° against "
+                f"{m1[k]:.2f}° ({e1 - m1[k]:+.2f}°; the simulated vehicle ends at "
+                f"{sim_end:.2f}°). From first to last pose the model's rest moves "
+                f"{e1 - e0:+.2f}°, the IMU's reading {m1[k] - m0[k]:+.2f}°."
+            )
+            offsets += [abs(e0 - m0[k]), abs(e1 - m1[k])]
+            if same:
+                spread = max(abs(m0[k] - v) for _, v in same)
+                spreads.append(spread)
+                text += (
+                    " The same first pose (every joint within 2°) is also "
+                    + ", ".join(f"{label} ({v:.2f}°)" for label, v in same)
+                    + f": in one pose the IMU's {axis} differs between trials by up to "
+                    f"{spread:.2f}°."
+                )
+            lines.append(text)
+    if not lines:
+        return "The identified model beats `hold` in roll and pitch on every test trial."
+    scatter = np.array([rest_at(ends[c]["start"][0]) - ends[c]["start"][1] for c in trials])
+    lines.append(
+        f"- Over all {len(trials)} trials the model's rest at the first pose less the "
+        "IMU's first second: roll "
+        f"{scatter[:, 0].min():+.2f} to {scatter[:, 0].max():+.2f}° (median |·| "
+        f"{np.median(np.abs(scatter[:, 0])):.2f}°), pitch {scatter[:, 1].min():+.2f} to "
+        f"{scatter[:, 1].max():+.2f}° (median |·| {np.median(np.abs(scatter[:, 1])):.2f}°)."
+    )
+    lines += [
+        "",
+        "So the replay starts from the measured attitude and rates (at most "
+        f"{max(rates):.2f}°/s in roll or pitch on these trials: not the cause), the "
+        "simulated vehicle moves within its first seconds to the model's rest attitude for "
+        "the arm's pose, and its error on these still trials is the model's rest offset "
+        f"in the arm's poses: up to {max(offsets):.2f}° here"
+        + (
+            f", of the size by which the IMU reads one pose on two trials ({max(spreads):.2f}°)"
+            if spreads
+            else ""
+        )
+        + ". That is a trim that differs from trial to trial (or the IMU's own drift), "
+        "which fixed parameters can only average; `hold` wins where the vehicle barely "
+        "moves and its start is the best estimate of its trim. Nothing is changed: no "
+        "bug or wrong initial state shows (the start is the measured one on every "
+        "trial). A trim estimated per trial from its own first second (a moment making "
+        "the first pose's rest the measured attitude) would remove an offset present at "
+        "the start, not one that appears as the arm moves, and would redefine the "
+        "attitude set (the centre of buoyancy and the IMU's offsets are fitted without "
+        "it): left as an open question.",
+    ]
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Write docs/validation.md from the shipped trials (``make validate``)."""
-    from hydroarm.hinsdale import identify
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/validation.md")
     parser.add_argument("--figures", default=None, help="also write the outputs here")
@@ -312,12 +647,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         confidence = identify.read_confidence(path)
         fit_text = identify.read_summary(path)
         identified = validate(folder, data.SHIPPED, params)
+    fit = identify.read_fit(path) if identified is not None else None
     if args.figures:
-        write_outputs(identified or published, params, args.figures, str(folder))
-    as_named = identify.median_rmse(
-        [data.read_trial(folder, c) for c in data.TEST], Params(damping="as_named")
-    )
-    text = markdown(published, identified, params, confidence, fit_text, as_named)
+        write_outputs(identified or published, params, args.figures, str(folder), fit)
+    trials = {c: data.read_trial(folder, c) for c in data.SHIPPED}
+    as_named = identify.median_rmse([trials[c] for c in data.TEST], Params(damping="as_named"))
+    extra = {}
+    if identified is not None:
+        p_att = model.build(attitude_set_only(params))
+        extra["attitude_only"] = {
+            c: replay.scores(replay.replay(trials[c], p_att)) for c in data.TEST
+        }
+        if any(getattr(params, n) != getattr(Params(), n) for n in config.HEAVE):
+            facts = heave_facts(params, [trials[c] for c in data.TRAINING],
+                                [trials[c] for c in data.TEST], published)  # fmt: skip
+            extra["heave"] = heave_text(params, facts)
+        extra["hold"] = hold_mechanism(
+            identified, params, trials, data.TEST, attitude_only=extra["attitude_only"]
+        )
+        p_pub = model.build(Params())
+        fast = identify.FORCED_START
+        extra["forced_test"] = [
+            c for c in data.TEST if identify.start_speed(trials[c], p_pub) > fast
+        ]
+    text = markdown(published, identified, params, confidence, fit_text, as_named, **extra)
     with outputs.atomic_path(args.out) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return 0
