@@ -10,7 +10,8 @@ counts alike (the cost is the sum of the trials' mean squared errors):
    roll and pitch, the joint record's clock offset), on the roll and pitch errors
    against the IMU [deg] (:func:`residuals`).
 2. The heave set, :data:`~hydroarm.hinsdale.config.HEAVE` (a net-buoyancy offset, the
-   translational damping's scale, a horizontal current), the attitude set held at
+   translational damping's linear and quadratic scales, a horizontal current in the
+   pool), the attitude set held at
    stage 1's values, on the position errors against motion capture (x, y, z in the
    pool frame, z up, [m], weighted by :data:`POSITION_WEIGHT`) together with the same
    roll and pitch errors (:func:`heave_residuals`), on the training trials that start
@@ -64,16 +65,16 @@ SCALE = {
     "current_y": 0.005,
 }
 STEP = {k: v / 10.0 for k, v in SCALE.items()}
-#: The heave stage's weight of the position errors against the attitude's [deg/m]: the
-#: training trials' median roll and pitch RMSE after the attitude stage (0.3°) over their
-#: median position RMSE (0.07 m), so that either's typical error counts alike.
+#: The heave stage's weight of the position errors against the attitude's [deg/m]: about
+#: the training trials' median roll and pitch RMSE after the attitude stage (0.3°) over
+#: their median position RMSE (0.06–0.08 m), so that either's typical error counts alike.
 POSITION_WEIGHT = 5.0
 #: A training trial starting faster than this [m/s] (the replay's initial velocity, a
 #: line through the mocap's ±0.1 s) is left out of the heave stage: the free vehicle
 #: rises at 1–3 cm/s, and the four that start at 6–16 cm/s (003-1, 005-1, 006-3, 009-1)
 #: lose much of it within a second or two, a force of newtons the unactuated model does
 #: not have (the thrusters running down, or the vehicle let go): fitted, they would set
-#: the damping alone (nine tenths of the training position cost).
+#: the damping alone (99 % of the training trials' position MSE, published configuration).
 FORCED_START = 0.05
 #: A diverged replay's residual: far from any fit (deg for the attitude, m for the position).
 DIVERGED = {"attitude": 1e3, "position": 10.0}
