@@ -678,8 +678,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--heave-iterations",
         type=_number(int, 0),
-        default=6,
-        help="the heave stage's Jacobians at most (6; 0: no heave stage)",
+        default=8,
+        help="the heave stage's Jacobians at most (8; 0: no heave stage)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_identify)

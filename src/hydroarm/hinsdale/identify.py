@@ -297,7 +297,7 @@ def identify(
     *,
     start: Params | None = None,
     max_iterations: int = 6,
-    heave_iterations: int = 6,
+    heave_iterations: int = 8,
     progress: Callable[[int], None] | None = None,
 ) -> Fit:
     """Fit the attitude set, then the heave set, on ``training``; score ``test`` around it.
