@@ -515,6 +515,11 @@ CASES: dict[str, Case] = {
         ("task.toml", "[hinsdale]", "current_x", "must be a number"),
         '[hinsdale]\ncurrent_x = "fast"\n',
     ),
+    "validate hinsdale --heave --published": Case(
+        ("validate", "hinsdale", "--published", "--heave", "--out", "{out}", "--quiet"),
+        2,
+        ("--heave goes with identified parameters, not --published",),
+    ),
     "identify --heave-iterations -1": Case(
         ("identify", "--heave-iterations", "-1", "--out", "{out}.toml", "--quiet"),
         2,

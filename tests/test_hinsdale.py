@@ -321,14 +321,21 @@ def test_identify_fits_both_sets_and_validate_reads_its_table(tmp_path: Path) ->
     fit = identify.read_fit(out)
     assert fit["heave_evaluations"] >= len(config.HEAVE) + 1
     assert len(fit["test_median_position_rmse_m"]) == 3
-    val = tmp_path / "val"
-    argv = ["validate", "hinsdale", "--trials", "015-0", "--params", str(out), "--out", str(val)]
-    assert cli.main([*argv, "--quiet"]) == 0
-    doc = json.loads((val / "validation.json").read_text())
-    assert doc["settings"]["parameters"]["trans_quadratic"] == params.trans_quadratic
-    assert (
-        doc["identification"]["test_median_position_rmse_m"] == fit["test_median_position_rmse_m"]
-    )
+    # validate's default: the table's attitude set, the heave as published; --heave: all
+    published = config.Params()
+    for flags, heave in (((), published), (("--heave",), params)):
+        val = tmp_path / f"val{len(flags)}"
+        argv = ["validate", "hinsdale", "--trials", "015-0", "--params", str(out), "--out",
+                str(val), *flags, "--quiet"]  # fmt: skip
+        assert cli.main(argv) == 0
+        doc = json.loads((val / "validation.json").read_text())
+        used = doc["settings"]["parameters"]
+        assert used["cob_dz"] == params.cob_dz and used["joint_lead"] == params.joint_lead
+        assert all(used[n] == getattr(heave, n) for n in config.HEAVE)
+        assert (
+            doc["identification"]["test_median_position_rmse_m"]
+            == fit["test_median_position_rmse_m"]
+        )
 
 
 def test_the_shipped_identified_table_is_what_validate_reads() -> None:

@@ -454,10 +454,14 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         raise UsageError(f"--data {folder}: no trials there")
     fit = None
     if args.published:
+        if args.heave:
+            raise UsageError("--heave goes with identified parameters, not --published")
         params = config.Params()
     else:
         path = args.params or config.identified_path()
         params = config.read_params(path)
+        if not args.heave:
+            params = config.attitude_set_only(params)
         fit = identify.read_fit(path)
     outputs.check_folder(args.out, "--out")
     with tqdm(total=len(codes), desc="validate hinsdale", unit="trial", disable=args.quiet) as bar:
@@ -661,6 +665,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="task file with a [hinsdale] table (default: tasks/hinsdale_identified.toml)",
     )
     p.add_argument("--published", action="store_true", help="the published configuration")
+    p.add_argument(
+        "--heave",
+        action="store_true",
+        help="also the table's heave set (net buoyancy, translational damping, pool "
+        "current: fitted on the position); default: its attitude set alone, the heave "
+        "as published",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_validate)
 

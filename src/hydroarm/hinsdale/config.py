@@ -291,6 +291,16 @@ MEANINGS = {
 TABLE = "hinsdale"
 
 
+def attitude_set_only(params: Params) -> Params:
+    """``params`` with the heave set (:data:`HEAVE`) back at its published values.
+
+    What ``validate`` runs by default: the attitude set of an identified table, the
+    vehicle's heave as published (``--heave`` keeps the table's heave set too).
+    """
+    published = Params()
+    return dataclasses.replace(params, **{n: getattr(published, n) for n in HEAVE})
+
+
 def identified_path() -> Path:
     """The shipped identified parameters: ``tasks/hinsdale_identified.toml``."""
     return Path(__file__).resolve().parents[3] / "tasks" / "hinsdale_identified.toml"

@@ -8,7 +8,6 @@ from the library (nothing but the CLI and ``make validate`` runs it).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -45,12 +44,6 @@ def _params_table(params: Params, confidence: dict | None = None) -> str:
             f"[{low:g}, {high:g}] | {config.MEANINGS[f]} |"
         )
     return "\n".join(rows) + "\n"
-
-
-def attitude_set_only(params: Params) -> Params:
-    """``params`` with the heave set back at its published values (the attitude stage alone)."""
-    published = Params()
-    return dataclasses.replace(params, **{n: getattr(published, n) for n in config.HEAVE})
 
 
 def _medians(results: Sequence[TrialResult], codes: Sequence[str]) -> dict:
@@ -117,13 +110,14 @@ def config_table() -> str:
 def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult] | None,
              params: Params, confidence: dict | None, fit_text: str,
              as_named: tuple[float, float] | None = None, *,
-             attitude_only: dict[str, dict] | None = None, heave: str = "",
+             attitude_only: Sequence[TrialResult] | None = None, heave: str = "",
              hold: str = "", forced_test: Sequence[str] = ()) -> str:  # fmt: skip
     """The text of docs/validation.md from the published and identified replays.
 
-    ``attitude_only``: the test trials' scores with the attitude set alone
-    (:func:`attitude_set_only`); ``heave``: :func:`heave_text`; ``hold``:
-    :func:`hold_mechanism`.
+    ``identified``: the replays with the whole identified table (attitude and heave
+    sets, ``validate --heave``); ``attitude_only``: with its attitude set alone
+    (:func:`~hydroarm.hinsdale.config.attitude_set_only`, ``validate``'s default);
+    ``heave``: :func:`heave_text`; ``hold``: :func:`hold_mechanism`.
     """
     test, train = data.TEST, data.TRAINING
     pub_test = _medians(published, test)
@@ -137,7 +131,8 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
         "[errata.md](errata.md) H1–H7.",
         "",
         "```sh",
-        "hydroarm validate hinsdale --out out/hinsdale                 # identified parameters",
+        "hydroarm validate hinsdale --out out/hinsdale                 # identified attitude set",
+        "hydroarm validate hinsdale --heave --out out/heave            # and the heave set",
         "hydroarm validate hinsdale --published --trials 012-0 --out out/pub",
         "hydroarm validate hinsdale --data ~/UVMS-SysID-with-EAs/data/hinsdale-data-2023 \\",
         "    --trials 016-0 --out out/016        # a trial not shipped, from its original files",
@@ -176,9 +171,10 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
     ]
     if identified is not None:
         idt = _medians(identified, test)
-        att = attitude_only or {}
+        default = list(attitude_only) if attitude_only else list(identified)
+        att = {r.code: r.metrics for r in attitude_only} if attitude_only else {}
         forced = forced_test or []
-        att_med = {k: median([att[c][k] for c in test if c in att]) for k in replay.METRICS}
+        att_med = _medians(default, test)
         hold_pos = median([r.baselines["hold"]["position_rmse_m"] for r in published
                            if r.code in test])  # fmt: skip
         lines += [
@@ -193,15 +189,17 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             f"{pub_test['n']} | {fmt(pub_test['position_rmse_m'], 3)} |",
             *(
                 [
-                    f"| identified, attitude set alone | {fmt(att_med['roll_rmse_deg'])} | "
-                    f"{fmt(att_med['pitch_rmse_deg'])} | ≤ 0.5 | | "
+                    "| identified: the attitude set (`validate`'s default) | "
+                    f"{fmt(att_med['roll_rmse_deg'])} | {fmt(att_med['pitch_rmse_deg'])} | "
+                    f"≤ 0.5 | {att_med['beats_hold']} of {att_med['n']} | "
                     f"{fmt(att_med['position_rmse_m'], 3)} |"
                 ]
                 if att
                 else []
             ),
-            f"| identified{', both sets' if att else ''} | {fmt(idt['roll_rmse_deg'])} | "
-            f"{fmt(idt['pitch_rmse_deg'])} | ≤ 0.5 | {idt['beats_hold']} of {idt['n']} | "
+            f"| identified{' with the heave set (`validate --heave`)' if att else ''} | "
+            f"{fmt(idt['roll_rmse_deg'])} | {fmt(idt['pitch_rmse_deg'])} | "
+            f"{'' if att else '≤ 0.5'} | {idt['beats_hold']} of {idt['n']} | "
             f"{fmt(idt['position_rmse_m'], 3)} |",
             *(
                 [
@@ -230,6 +228,23 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             "",
             fit_text,
             "",
+            *(
+                [
+                    "`validate` runs the attitude set alone by default (the heave at its "
+                    "published values) and the whole table with `--heave`: on the training "
+                    "trials the heave set raises the attitude errors it was not fitted "
+                    f"for (median roll {fmt(_medians(default, train)['roll_rmse_deg'])} → "
+                    f"{fmt(_medians(identified, train)['roll_rmse_deg'])}°, pitch "
+                    f"{fmt(_medians(default, train)['pitch_rmse_deg'])} → "
+                    f"{fmt(_medians(identified, train)['pitch_rmse_deg'])}°), the errors "
+                    "the validation is judged on, while it lowers their position error "
+                    f"(median {fmt(_medians(default, train)['position_rmse_m'], 3)} → "
+                    f"{fmt(_medians(identified, train)['position_rmse_m'], 3)} m).",
+                    "",
+                ]
+                if att
+                else []
+            ),
             _params_table(params, confidence),
             "What the attitude set says: the vehicle's rotational damping as run (errata "
             f"H1) is {1 / params.rot_damping:.0f} times too large for these trials (the "
@@ -249,12 +264,14 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             *([_heave_effect(identified, att, test, forced), ""] if att else []),
             "## Where `hold` beats the identified model",
             "",
-            _not_beaten(identified, test),
+            _not_beaten(default, test),
             "",
             *([hold, ""] if hold else []),
         ]
-    for title, results in (("published configuration", published),
-                           ("identified parameters", identified)):  # fmt: skip
+    chosen = list(attitude_only) if attitude_only else identified
+    shown = ("identified parameters: the attitude set (`validate`'s default)"
+             if attitude_only else "identified parameters")  # fmt: skip
+    for title, results in (("published configuration", published), (shown, chosen)):
         if results is None:
             continue
         tr, te = _medians(results, train), _medians(results, test)
@@ -267,7 +284,7 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             "",
             table(results),
         ]
-    lines += [_arm_matters(identified or published), ""]
+    lines += [_arm_matters(chosen or published), ""]
     return "\n".join(lines)
 
 
@@ -654,16 +671,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     as_named = identify.median_rmse([trials[c] for c in data.TEST], Params(damping="as_named"))
     extra = {}
     if identified is not None:
-        p_att = model.build(attitude_set_only(params))
-        extra["attitude_only"] = {
-            c: replay.scores(replay.replay(trials[c], p_att)) for c in data.TEST
-        }
+        att_results = validate(folder, data.SHIPPED, config.attitude_set_only(params))
+        extra["attitude_only"] = att_results
         if any(getattr(params, n) != getattr(Params(), n) for n in config.HEAVE):
             facts = heave_facts(params, [trials[c] for c in data.TRAINING],
                                 [trials[c] for c in data.TEST], published)  # fmt: skip
             extra["heave"] = heave_text(params, facts)
         extra["hold"] = hold_mechanism(
-            identified, params, trials, data.TEST, attitude_only=extra["attitude_only"]
+            identified,
+            params,
+            trials,
+            data.TEST,
+            attitude_only={r.code: r.metrics for r in att_results},
         )
         p_pub = model.build(Params())
         fast = identify.FORCED_START
