@@ -231,13 +231,14 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             *(
                 [
                     "`validate` runs the attitude set alone by default (the heave at its "
-                    "published values) and the whole table with `--heave`: on the training "
-                    "trials the heave set raises the attitude errors it was not fitted "
-                    f"for (median roll {fmt(_medians(default, train)['roll_rmse_deg'])} → "
+                    "published values) and the whole table with `--heave`. On the training "
+                    "trials the heave set moves the attitude errors, the ones the "
+                    "validation is judged on and the attitude set was fitted to "
+                    f"(median roll {fmt(_medians(default, train)['roll_rmse_deg'])} → "
                     f"{fmt(_medians(identified, train)['roll_rmse_deg'])}°, pitch "
                     f"{fmt(_medians(default, train)['pitch_rmse_deg'])} → "
-                    f"{fmt(_medians(identified, train)['pitch_rmse_deg'])}°), the errors "
-                    "the validation is judged on, while it lowers their position error "
+                    f"{fmt(_medians(identified, train)['pitch_rmse_deg'])}°), and their "
+                    "position error "
                     f"(median {fmt(_medians(default, train)['position_rmse_m'], 3)} → "
                     f"{fmt(_medians(identified, train)['position_rmse_m'], 3)} m).",
                     "",
