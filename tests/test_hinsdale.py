@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -178,12 +177,13 @@ def test_the_published_model_rests_near_the_measured_attitude() -> None:
     assert abs(roll - imu[0]) < 0.5 and abs(pitch - imu[1]) < 1.0
 
 
-def test_validate_one_shipped_trial_under_a_minute(tmp_path: Path) -> None:
+def test_validate_one_shipped_trial(tmp_path: Path) -> None:
+    # issue 18 asks for a test of validate on one trial that runs in under a minute: this
+    # one takes about 3 s (pytest --durations); its speed is not asserted, so that a busy
+    # machine cannot fail it (the standards: speed belongs in benchmarks)
     out = tmp_path / "out"
-    start = time.monotonic()
     argv = ["validate", "hinsdale", "--trials", "012-1", "--out", str(out), "--quiet"]
     assert cli.main(argv) == 0
-    assert time.monotonic() - start < 60.0
     doc = json.loads((out / "validation.json").read_text())
     keys = set(replay.METRICS)
     trial = doc["trials"]["012-1"]
