@@ -175,6 +175,7 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
         att = {r.code: r.metrics for r in attitude_only} if attitude_only else {}
         forced = forced_test or []
         att_med = _medians(default, test)
+        tr_default, tr_heave = _medians(default, train), _medians(identified, train)
         hold_pos = median([r.baselines["hold"]["position_rmse_m"] for r in published
                            if r.code in test])  # fmt: skip
         lines += [
@@ -234,13 +235,13 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
                     "published values) and the whole table with `--heave`. On the training "
                     "trials the heave set moves the attitude errors, the ones the "
                     "validation is judged on and the attitude set was fitted to "
-                    f"(median roll {fmt(_medians(default, train)['roll_rmse_deg'])} → "
-                    f"{fmt(_medians(identified, train)['roll_rmse_deg'])}°, pitch "
-                    f"{fmt(_medians(default, train)['pitch_rmse_deg'])} → "
-                    f"{fmt(_medians(identified, train)['pitch_rmse_deg'])}°), and their "
+                    f"(median roll {fmt(tr_default['roll_rmse_deg'])} → "
+                    f"{fmt(tr_heave['roll_rmse_deg'])}°, pitch "
+                    f"{fmt(tr_default['pitch_rmse_deg'])} → "
+                    f"{fmt(tr_heave['pitch_rmse_deg'])}°), and their "
                     "position error "
-                    f"(median {fmt(_medians(default, train)['position_rmse_m'], 3)} → "
-                    f"{fmt(_medians(identified, train)['position_rmse_m'], 3)} m).",
+                    f"(median {fmt(tr_default['position_rmse_m'], 3)} → "
+                    f"{fmt(tr_heave['position_rmse_m'], 3)} m).",
                     "",
                 ]
                 if att
@@ -544,7 +545,6 @@ def hold_mechanism(
     trials: dict[str, data.Trial],
     codes: Sequence[str],
     settle: float = 40.0,
-    attitude_only: dict[str, dict] | None = None,
 ) -> str:
     """Why ``hold`` beats the model on the trials of ``codes`` where it does (Markdown).
 
@@ -590,13 +590,8 @@ def hold_mechanism(
                 if (c, which) != (r.code, "start") and np.max(np.abs(np.degrees(q - q0))) < 2.0
             ]
             text = (
-                f"- **{r.code}, {axis}** (model {fmt(r.metrics[key])}°"
-                + (
-                    f", {fmt(attitude_only[r.code][key])}° with the attitude set alone"
-                    if attitude_only and r.code in attitude_only
-                    else ""
-                )
-                + f", `hold` {fmt(r.baselines['hold'][key])}°): the model's rest {axis} at "
+                f"- **{r.code}, {axis}** (model {fmt(r.metrics[key])}°, "
+                f"`hold` {fmt(r.baselines['hold'][key])}°): the model's rest {axis} at "
                 f"the arm's first pose is {e0:.2f}°, the IMU reads {m0[k]:.2f}° over the "
                 f"first second ({e0 - m0[k]:+.2f}°); at its last pose {e1:.2f}° against "
                 f"{m1[k]:.2f}° ({e1 - m1[k]:+.2f}°; the simulated vehicle ends at "
@@ -678,12 +673,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             facts = heave_facts(params, [trials[c] for c in data.TRAINING],
                                 [trials[c] for c in data.TEST], published)  # fmt: skip
             extra["heave"] = heave_text(params, facts)
+        # the default's (validate's, the attitude set) rest attitude and scores
         extra["hold"] = hold_mechanism(
-            identified,
-            params,
-            trials,
-            data.TEST,
-            attitude_only={r.code: r.metrics for r in att_results},
+            att_results, config.attitude_set_only(params), trials, data.TEST
         )
         p_pub = model.build(Params())
         fast = identify.FORCED_START
