@@ -515,6 +515,13 @@ CASES: dict[str, Case] = {
         ("task.toml", "[hinsdale]", "current_x", "must be a number"),
         '[hinsdale]\ncurrent_x = "fast"\n',
     ),
+    # issue 18 (trim): the per-trial trim switch is a boolean
+    "validate hinsdale trim not a boolean": Case(
+        ("validate", "hinsdale", "--params", "{task}", "--out", "{out}", "--quiet"),
+        2,
+        ("task.toml", "[hinsdale]", "trim", "true or false"),
+        '[hinsdale]\ntrim = "yes"\n',
+    ),
     "validate hinsdale --heave --published": Case(
         ("validate", "hinsdale", "--published", "--heave", "--out", "{out}", "--quiet"),
         2,

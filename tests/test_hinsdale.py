@@ -6,6 +6,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -341,3 +342,118 @@ def test_identify_fits_both_sets_and_validate_reads_its_table(tmp_path: Path) ->
 def test_the_shipped_identified_table_is_what_validate_reads() -> None:
     params = config.read_params(config.identified_path())
     assert params != config.Params()  # fitted, not the published values
+
+
+def test_the_trim_makes_the_measured_start_a_rest() -> None:
+    # the trim is the moment that holds the measured initial attitude with the arm at its
+    # first pose: held there, still, the trimmed vehicle stays put; untrimmed, it turns
+    # to the model's own rest (tenths of a degree away on this trial)
+    trial = _shipped("012-3")
+    p = model.build()
+    qpos, _ = replay.initial_state(trial, p, trial.window[0] + replay.MARGIN)
+    trim = replay.trim_moment(p, qpos)
+    drift = {}
+    for name, moment in (("trimmed", trim), ("untrimmed", np.zeros(3))):
+        d = mujoco.MjData(p.model)
+        d.qpos[:] = qpos
+        d.qfrc_applied[3:6] = moment
+        mujoco.mj_forward(p.model, d)
+        gains = model.servo_gains(p, d)
+        q0 = qpos[p.qpos]
+        for _ in range(750):  # 3 s
+            d.qfrc_applied[p.dofs] = model.servo_torque(p, d, gains, q0, np.zeros(4))
+            mujoco.mj_step(p.model, d)
+        start = replay.roll_pitch_yaw(qpos[3:7])[:2]
+        drift[name] = np.degrees(np.abs(replay.roll_pitch_yaw(d.qpos[3:7])[:2] - start)).max()
+    # (what is left: the servo's first steps, the vehicle's slow rise on its +0.028 N)
+    assert drift["trimmed"] < 0.02
+    assert drift["untrimmed"] > 0.1
+    # the moment is small: the buoyancy's line of action moved by under a millimetre
+    lift, _ = config.buoyancy(config.Params())
+    assert np.linalg.norm(trim[:2]) / lift < 1e-3
+
+
+def test_validate_trim_carries_each_trials_own_trim(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    argv = ["validate", "hinsdale", "--published", "--trim", "--trials", "012-3", "--out",
+            str(out), "--quiet"]  # fmt: skip
+    assert cli.main(argv) == 0
+    doc = json.loads((out / "validation.json").read_text())
+    assert doc["settings"]["parameters"]["trim"] is True
+    trial = doc["trials"]["012-3"]
+    p = model.build()
+    t = _shipped("012-3")
+    expected = replay.trim_moment(p, replay.initial_state(t, p, t.window[0] + replay.MARGIN)[0])
+    assert trial["trim_moment_Nm"] == pytest.approx(expected.tolist(), abs=1e-12)
+    untrimmed = replay.scores(replay.replay(t, p))
+    # this still trial's error is its start's offset, which the trim removes
+    assert trial["pitch_rmse_deg"] < 0.5 * untrimmed["pitch_rmse_deg"]
+
+
+def test_identify_trim_fits_the_trimmed_set_and_validate_reads_it(tmp_path: Path) -> None:
+    out = tmp_path / "fit.toml"
+    argv = ["identify", "--trim", "--trials", "012-3", "--test", "015-0", "--max-iterations",
+            "2", "--heave-iterations", "0", "--out", str(out), "--quiet"]  # fmt: skip
+    assert cli.main(argv) == 0
+    params = config.read_params(out)
+    assert params.trim
+    published = config.Params()
+    assert params.cob_dz != published.cob_dz  # fitted …
+    for n in set(config.FITTED) - set(config.TRIMMED):
+        assert getattr(params, n) == getattr(published, n)  # … the static offsets not
+    assert set(identify.read_confidence(out)) >= set(config.TRIMMED)
+    assert "each trial with its own trim" in identify.read_summary(out)
+    val = tmp_path / "val"
+    argv = ["validate", "hinsdale", "--trials", "015-0", "--params", str(out), "--out",
+            str(val), "--quiet"]  # fmt: skip
+    assert cli.main(argv) == 0
+    doc = json.loads((val / "validation.json").read_text())
+    assert doc["settings"]["parameters"]["trim"] is True
+    assert "trim_moment_Nm" in doc["trials"]["015-0"]
+
+
+def test_the_servo_holds_and_follows_the_record_under_the_arms_load() -> None:
+    # the replay's servo feeds the joints' loads forward: the arm does not sag under its
+    # own weight in water, which a PD of the same stiffness alone does
+    p = model.build()
+    q0 = model.joint_angles(_shipped("003-0").joints[0])
+    zero = np.zeros(4)
+    sag = {}
+    for name in ("servo", "pd alone"):
+        d = mujoco.MjData(p.model)
+        d.qpos[3:7] = [1, 0, 0, 0]
+        d.qpos[p.qpos] = q0
+        mujoco.mj_forward(p.model, d)
+        gains = model.servo_gains(p, d)
+        for _ in range(500):  # 2 s
+            tau = model.servo_torque(p, d, gains, q0, zero)
+            if name == "pd alone":
+                tau = gains[0] * (q0 - d.qpos[p.qpos]) - gains[1] * d.qvel[p.dofs]
+            d.qfrc_applied[p.dofs] = tau
+            mujoco.mj_step(p.model, d)
+        sag[name] = np.degrees(np.abs(d.qpos[p.qpos] - q0)).max()
+    assert sag["servo"] < 0.01
+    assert sag["pd alone"] > 0.5
+    # a moving reference (the elbow up by 0.3 rad and back at 0.5 Hz, inside its limits)
+    # is followed within a tenth of a degree
+    d = mujoco.MjData(p.model)
+    d.qpos[3:7] = [1, 0, 0, 0]
+    d.qpos[p.qpos] = q0
+    mujoco.mj_forward(p.model, d)
+    dt, w, e = p.model.opt.timestep, np.pi, 0.15 * np.eye(4)[2]
+    err = []
+    for i in range(1000):  # 4 s
+        t = i * dt
+        if i % 12 == 0:
+            gains = model.servo_gains(p, d)
+        ref = (q0 + (1 - np.cos(w * t)) * e, w * np.sin(w * t) * e, w * w * np.cos(w * t) * e)
+        d.qfrc_applied[p.dofs] = model.servo_torque(p, d, gains, *ref)
+        mujoco.mj_step(p.model, d)
+        err.append(d.qpos[p.qpos] - (q0 + (1 - np.cos(w * (t + dt))) * e))
+    assert np.degrees(np.sqrt(np.mean(np.square(err)))) < 0.1
+
+
+def test_a_replay_follows_the_recorded_joints() -> None:
+    r = replay.replay(_shipped("012-3"), model.build())
+    assert r.joint_rmse.shape == (4,)
+    assert np.degrees(r.joint_rmse).max() < 0.3  # a PD alone: 1-2° at shoulder and elbow

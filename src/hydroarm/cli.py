@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import errno
 import math
 import os
@@ -458,11 +459,14 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             raise UsageError("--heave goes with identified parameters, not --published")
         params = config.Params()
     else:
-        path = args.params or config.identified_path()
+        default = config.trimmed_path() if args.trim else config.identified_path()
+        path = args.params or default
         params = config.read_params(path)
         if not args.heave:
             params = config.attitude_set_only(params)
         fit = identify.read_fit(path)
+    if args.trim:
+        params = dataclasses.replace(params, trim=True)
     outputs.check_folder(args.out, "--out")
     with tqdm(total=len(codes), desc="validate hinsdale", unit="trial", disable=args.quiet) as bar:
         results = report.validate(folder, codes, params, progress=lambda _: bar.update())
@@ -489,7 +493,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     outputs.check_file(args.out, "--out", (".toml",))
     training = [data.read_trial(folder, c) for c in train]
     held = [data.read_trial(folder, c) for c in test]
-    total = args.max_iterations * (len(identify.config.FITTED) + 1) + 1
+    total = args.max_iterations * (len(identify.attitude_names(args.trim)) + 1) + 1
     if args.heave_iterations:
         total += args.heave_iterations * (len(identify.config.HEAVE) + 1) + 1
     with tqdm(total=total, desc="identify", unit="replay set", disable=args.quiet) as bar:
@@ -498,6 +502,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
             held,
             max_iterations=args.max_iterations,
             heave_iterations=args.heave_iterations,
+            trim=args.trim,
             progress=bar.update,
         )
     identify.write_table(fit, args.out)
@@ -672,6 +677,13 @@ def build_parser() -> argparse.ArgumentParser:
         "current: fitted on the position); default: its attitude set alone, the heave "
         "as published",
     )
+    p.add_argument(
+        "--trim",
+        action="store_true",
+        help="each trial with its own trim: a constant moment making its measured initial "
+        "state a rest; default parameters then tasks/hinsdale_trimmed.toml, identified "
+        "with it (a table with trim = true has it already)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_validate)
 
@@ -691,6 +703,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=_number(int, 0),
         default=8,
         help="the heave stage's Jacobians at most (8; 0: no heave stage)",
+    )
+    p.add_argument(
+        "--trim",
+        action="store_true",
+        help="every trial with its own trim (a moment making its measured start a rest); "
+        "the attitude stage then fits cob_dz, rot_damping, link_drag, joint_lead",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_identify)

@@ -163,6 +163,12 @@ class Params:
             uniform current the vehicle's and the links' drag act against.
         current_y: the same along the pool frame's y [m/s].
         damping: ``"as_run"`` (:data:`DAMPING_AS_RUN`) or ``"as_named"``.
+        trim: each trial's own trim (:func:`hydroarm.hinsdale.replay.trim_moment`): a
+            constant moment on the vehicle, body frame, that makes the trial's measured
+            initial state a rest with the arm at its first pose. From the initial state
+            alone (what the ``hold`` baseline also uses), not from the motion after it.
+            With it, the static offsets (``cob_dx``, ``cob_dy``, ``imu_roll``,
+            ``imu_pitch``) are no longer what sets the attitude at rest (:data:`TRIMMED`).
     """
 
     cob_dx: float = 0.0
@@ -179,6 +185,7 @@ class Params:
     current_x: float = 0.0
     current_y: float = 0.0
     damping: str = "as_run"
+    trim: bool = False
 
     def __post_init__(self) -> None:
         for f in PARAMETERS:
@@ -190,6 +197,8 @@ class Params:
                 raise ParameterError(f"hinsdale parameter {f} = {value!r} not in [{low}, {high}]")
         if self.damping not in ("as_run", "as_named"):
             raise ParameterError(f"hinsdale damping {self.damping!r}: choose as_run or as_named")
+        if not isinstance(self.trim, bool):
+            raise ParameterError(f"hinsdale trim must be true or false, got {self.trim!r}")
 
     def vector(self, names: Sequence[str] | None = None) -> np.ndarray:
         """The parameters ``names`` (default :data:`FITTED`) as a vector."""
@@ -229,10 +238,17 @@ FITTED = (
     "cob_dx", "cob_dy", "cob_dz", "rot_damping", "link_drag", "imu_roll", "imu_pitch",
     "joint_lead",
 )  # fmt: skip
+#: The attitude set with each trial's own trim (``Params.trim``): the per-trial trim sets
+#: the attitude at rest in the first pose, so the static offsets (the centre of
+#: buoyancy's horizontal shift, the IMU's mounting) are left at the starting point's
+#: values and the fit is of what shapes the response to the arm's motion.
+TRIMMED = ("cob_dz", "rot_damping", "link_drag", "joint_lead")
 #: The heave set: what it fits then, the attitude set held, on the position errors.
 HEAVE = ("buoyancy_offset", "trans_linear", "trans_quadratic", "current_x", "current_y")
 #: Every number of the ``[hinsdale]`` table, in its order.
 PARAMETERS = FITTED + HEAVE
+#: The table's other keys: the damping's reading and the per-trial trim.
+SWITCHES = ("damping", "trim")
 #: The bounds: attitude set a centimetre-scale shift, down to the as-named damping's
 #: 1/100, 5°, half a second; heave set ±2 N (the DVL's weight in water is 0.69 N), up to
 #: 1000 × the as-run translational damping (the as-named heave damping is 74 × and 24 ×
@@ -306,6 +322,11 @@ def identified_path() -> Path:
     return Path(__file__).resolve().parents[3] / "tasks" / "hinsdale_identified.toml"
 
 
+def trimmed_path() -> Path:
+    """The parameters identified with each trial's own trim: ``tasks/hinsdale_trimmed.toml``."""
+    return identified_path().with_name("hinsdale_trimmed.toml")
+
+
 def params_from_table(table: Mapping[str, Any], where: str) -> Params:
     """:class:`Params` from a task file's ``[hinsdale]`` table (keys of :data:`PARAMETERS`).
 
@@ -315,13 +336,16 @@ def params_from_table(table: Mapping[str, Any], where: str) -> Params:
     """
     values = {}
     for key, value in table.items():
-        if key not in PARAMETERS and key != "damping":
+        if key not in PARAMETERS and key not in SWITCHES:
             raise ParameterError(
-                f"{where}: [{TABLE}] has no key {key!r}; known: {', '.join(PARAMETERS)}, damping"
+                f"{where}: [{TABLE}] has no key {key!r}; known: {', '.join(PARAMETERS)}, "
+                f"{', '.join(SWITCHES)}"
             )
-        if key != "damping" and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        if key == "trim" and not isinstance(value, bool):
+            raise ParameterError(f"{where}: [{TABLE}] trim must be true or false, got {value!r}")
+        if key in PARAMETERS and (isinstance(value, bool) or not isinstance(value, (int, float))):
             raise ParameterError(f"{where}: [{TABLE}] {key} must be a number, got {value!r}")
-        values[key] = float(value) if key != "damping" else value
+        values[key] = float(value) if key in PARAMETERS else value
     try:
         return Params(**values)
     except ParameterError as exc:

@@ -27,6 +27,12 @@ in the evaluations); the parameters' 1σ confidence is √diag(s²(JᵀJ)⁻¹) 
 residual variance — optimistic, since the errors of neighbouring samples are correlated
 (a trial's error is mostly a slow wave), so read it as a lower bound.
 
+With ``trim=True`` (``hydroarm identify --trim``) every replay carries its trial's own
+trim (``Params.trim``, :func:`hydroarm.hinsdale.replay.trim_moment`), which sets the
+attitude at rest in the first pose, and the attitude stage fits
+:data:`~hydroarm.hinsdale.config.TRIMMED` (what shapes the response to the arm's
+motion) instead of :data:`~hydroarm.hinsdale.config.FITTED`.
+
 The result is a task-file table (:func:`write_table`): ``[hinsdale]`` (what
 ``validate`` reads), ``[hinsdale_confidence]`` and ``[hinsdale_fit]`` (the split, the
 test trials' median RMSE before and after).
@@ -298,6 +304,7 @@ def identify(
     start: Params | None = None,
     max_iterations: int = 6,
     heave_iterations: int = 8,
+    trim: bool = False,
     progress: Callable[[int], None] | None = None,
 ) -> Fit:
     """Fit the attitude set, then the heave set, on ``training``; score ``test`` around it.
@@ -309,10 +316,14 @@ def identify(
         max_iterations: the attitude stage's Jacobians at most (each ``len(FITTED)`` + 1
             replays of the training set).
         heave_iterations: the heave stage's (each ``len(HEAVE)`` + 1 replays); 0 skips it.
+        trim: every trial with its own trim, and the attitude stage fitting
+            :data:`~hydroarm.hinsdale.config.TRIMMED` (``start``'s other values held).
         progress: called with 1 after every replay of the training set.
     """
     base = Params() if start is None else start
-    att = fit_stage(residuals, training, base, config.FITTED,
+    if trim:
+        base = dataclasses.replace(base, trim=True)
+    att = fit_stage(residuals, training, base, attitude_names(trim),
                     max_iterations=max_iterations, progress=progress)  # fmt: skip
     sigma = dict(att.sigma)
     fitted = att.params
@@ -345,6 +356,11 @@ def identify(
     )
 
 
+def attitude_names(trim: bool) -> tuple[str, ...]:
+    """The attitude stage's parameters: :data:`~.config.TRIMMED` with the trim, else FITTED."""
+    return config.TRIMMED if trim else config.FITTED
+
+
 def _toml_list(codes: Sequence[str]) -> str:
     return "[" + ", ".join(f'"{c}"' for c in codes) + "]"
 
@@ -361,7 +377,8 @@ def summary(fit: Fit) -> str:
         f"(Σ trial MSE) {fit.cost_before:.3g} → {fit.cost_after:.3g} deg². Test trials "
         f"({len(fit.test)}, {fit.test[0]} … {fit.test[-1]}, not fitted): median RMSE roll "
         f"{fit.test_before[0]:.2f} → {fit.test_after[0]:.2f}°, pitch {fit.test_before[1]:.2f}"
-        f" → {fit.test_after[1]:.2f}° (published → identified)."
+        f" → {fit.test_after[1]:.2f}° (published → identified"
+        + (", each trial with its own trim in both)." if fit.params.trim else ").")
     )
     if fit.heave_evaluations:
         p = fit.test_position
@@ -387,6 +404,8 @@ def write_table(fit: Fit, path: str | Path) -> None:
         "[hinsdale]",
     ]
     lines += [f"{n} = {getattr(fit.params, n)!r}" for n in config.PARAMETERS]
+    if fit.params.trim:
+        lines += ["trim = true"]
     lines += ["", "# 1-sigma from the Jacobian (a lower bound: the errors are correlated)"]
     lines += ["[hinsdale_confidence]"]
     lines += [f"{n} = {_toml_float(fit.sigma[n])}" for n in config.PARAMETERS if n in fit.sigma]

@@ -38,9 +38,9 @@ VEHICLE = "vehicle"
 VARIANTS = ("full", "dry_arm", "no_added_mass")
 #: Plant timestep [s] (RK4): within 0.005° of 1 ms on a 23 s trial (003-0), six times faster.
 TIMESTEP = 0.004
-#: The joint servo: a critically damped PD of this natural frequency [rad/s] on each
-#: joint's own inertia (the joint-space inertia's diagonal at the start), with the
-#: measured joint velocity fed forward (:func:`servo_gains`).
+#: The joint servo (:func:`servo_torque`): a critically damped PD of this natural
+#: frequency [rad/s] on each joint's effective inertia (:func:`servo_gains`), with the
+#: joints' loads and the reference's velocity and acceleration fed forward.
 SERVO_OMEGA = 40.0
 
 
@@ -192,6 +192,33 @@ def servo_gains(p: Plant, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
     return inertia * SERVO_OMEGA**2, 2.0 * inertia * SERVO_OMEGA
 
 
+def servo_torque(
+    p: Plant,
+    d: mujoco.MjData,
+    gains: tuple[np.ndarray, np.ndarray],
+    q_ref: np.ndarray,
+    qd_ref: np.ndarray,
+    qdd_ref: np.ndarray | float = 0.0,
+) -> np.ndarray:
+    """The joint servo's torque (4,) [N·m] at ``d``'s state: a computed-torque tracker.
+
+    ``kp (q_ref − q) + kd (q̇_ref − q̇) + m q̈_ref + (qfrc_bias − qfrc_passive)`` on the
+    arm's joints: the PD of :func:`servo_gains` (``m = kp / ω²`` the joints' effective
+    inertias), the reference's acceleration, and the loads the joints carry — gravity,
+    buoyancy, Coriolis and the water's forces — as MuJoCo last computed them in ``d``
+    (the latest step's, or ``mj_forward``'s before the first). Without the loads a
+    PD of this stiffness sags under the arm's own weight in water: 1–2° RMS at the
+    shoulder and elbow on the shipped trials (up to 3.8°); with them about 0.1°.
+    The real arm's joint controllers hold the recorded angles; the replay follows them.
+    """
+    kp, kd = gains
+    a, v = p.qpos, p.dofs
+    load = d.qfrc_bias[v] - d.qfrc_passive[v]
+    return (
+        kp * (q_ref - d.qpos[a]) + kd * (qd_ref - d.qvel[v]) + kp / SERVO_OMEGA**2 * qdd_ref + load
+    )
+
+
 def joint_angles(recorded: np.ndarray) -> np.ndarray:
     """The model's joint angles (…, 4) [rad] from the recorded Reach axes e, d, c, b."""
     return np.asarray(recorded) - np.array(config.JOINT_OFFSETS)
@@ -204,9 +231,10 @@ def equilibrium(p: Plant, q: np.ndarray, duration: float = 60.0) -> np.ndarray:
     d.qpos[3:7] = [1, 0, 0, 0]
     d.qpos[p.qpos] = q
     mujoco.mj_forward(m, d)
-    kp, kd = servo_gains(p, d)
+    gains = servo_gains(p, d)
+    zero = np.zeros(len(p.dofs))
     for _ in range(int(duration / m.opt.timestep)):
-        d.qfrc_applied[p.dofs] = kp * (q - d.qpos[p.qpos]) - kd * d.qvel[p.dofs]
+        d.qfrc_applied[p.dofs] = servo_torque(p, d, gains, q, zero)
         mujoco.mj_step(m, d)
     from hydroarm.uvms.plant import roll_pitch_yaw
 

@@ -18,9 +18,10 @@ Initial state at t₀ (the start of the span every stream covers, plus
 position from motion capture, the world velocity from a straight-line fit of the
 mocap positions over ±:data:`MARGIN`, the body rates the IMU's mean over the same
 span, the joints at the record's angles and velocities. Then the joints follow the
-record (:func:`hydroarm.hinsdale.model.servo_gains`, recomputed every
+record (:func:`hydroarm.hinsdale.model.servo_torque`, its gains recomputed every
 :data:`GAIN_PERIOD` as the arm's inertia changes), thrusters off (there are
-none in the model), until the span's end. Comparisons at the IMU's samples; the
+none in the model), until the span's end. With ``Params.trim`` the vehicle also
+carries the trial's trim (:func:`trim_moment`) throughout. Comparisons at the IMU's samples; the
 position only where a mocap sample lies within :data:`MOCAP_GAP` (the mocap has
 drop-outs of up to 2.8 s).
 """
@@ -75,6 +76,10 @@ class Replay:
         sim_pos: (n, 3) simulated position [m].
         hold_pos: (3,) the initial position [m].
         diverged: the simulation stopped with a non-finite state (the rest is NaN).
+        trim: (3,) the trim moment applied [N·m], vehicle frame (zero without
+            ``Params.trim``).
+        joint_rmse: (4,) each joint's RMS deviation from the record's reference over
+            the replay [rad] (the servo's tracking; NaN for ``hold_only``).
     """
 
     code: str
@@ -87,6 +92,8 @@ class Replay:
     sim_pos: np.ndarray
     hold_pos: np.ndarray
     diverged: bool = False
+    trim: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    joint_rmse: np.ndarray = dataclasses.field(default_factory=lambda: np.full(4, np.nan))
 
 
 def _rp(quat: np.ndarray) -> np.ndarray:
@@ -153,6 +160,25 @@ def initial_state(trial: Trial, p: Plant, t0: float) -> tuple[np.ndarray, np.nda
     return qpos, qvel
 
 
+def trim_moment(p: Plant, qpos: np.ndarray) -> np.ndarray:
+    """The trim (3,) [N·m]: the moment that holds the plant at rest in ``qpos``.
+
+    The vehicle at the attitude of ``qpos`` with the joints held at its angles, every
+    velocity zero: the rotational generalised force of the free joint (vehicle frame,
+    about its origin) that gravity and buoyancy leave, −(qfrc_passive − qfrc_bias),
+    so that with it added the system is in moment balance there. A trial's trim is
+    taken at its measured initial state: the assumption that the vehicle is at rest at
+    its start, as the ``hold`` baseline assumes, with the moment standing for whatever
+    sets the real vehicle's trim that day (a weight or a foam a little off, water in a
+    housing, the tether's pull). Equivalent to moving the buoyancy's line of action by
+    moment / buoyancy (tenths of a millimetre on the shipped trials).
+    """
+    d = mujoco.MjData(p.model)
+    d.qpos[:] = qpos
+    mujoco.mj_forward(p.model, d)
+    return (d.qfrc_bias[3:6] - d.qfrc_passive[3:6]).copy()
+
+
 def replay(trial: Trial, p: Plant, *, hold_only: bool = False) -> Replay:
     """Replay ``trial`` on plant ``p`` (its parameters' IMU offsets applied).
 
@@ -179,7 +205,9 @@ def replay(trial: Trial, p: Plant, *, hold_only: bool = False) -> Replay:
         sim = np.tile(hold, (n, 1))
         return Replay(trial.code, t, imu, mocap_rp, sim, hold, pos, np.tile(hold_pos, (n, 1)),
                       hold_pos)  # fmt: skip
+    trim = trim_moment(p, qpos) if params.trim else np.zeros(3)
     d.qpos[:], d.qvel[:] = qpos, qvel
+    d.qfrc_applied[3:6] = trim  # held: the loop writes the joints' entries only
     mujoco.mj_forward(m, d)
     dt = m.opt.timestep
     steps = int(math.ceil((t[-1] - t0) / dt)) + 1
@@ -187,17 +215,21 @@ def replay(trial: Trial, p: Plant, *, hold_only: bool = False) -> Replay:
     times = t0 + dt * np.arange(steps + 1)
     qr = np.stack([np.interp(times, grid, q_ref[:, k]) for k in range(4)], axis=1)
     qdr = np.stack([np.interp(times, grid, qd_ref[:, k]) for k in range(4)], axis=1)
+    qddr = np.gradient(qdr, dt, axis=0)
     states = np.full((steps + 1, 7), np.nan)
     states[0] = d.qpos[:7]
-    qa, va = p.qpos, p.dofs
+    joints = np.full((steps + 1, 4), np.nan)
+    joints[0] = d.qpos[p.qpos]
+    va = p.dofs
     diverged = False
     every = max(1, int(round(GAIN_PERIOD / dt)))
     for i in range(steps):
         if i % every == 0:
-            kp, kd = hmodel.servo_gains(p, d)
-        d.qfrc_applied[va] = kp * (qr[i] - d.qpos[qa]) + kd * (qdr[i] - d.qvel[va])
+            gains = hmodel.servo_gains(p, d)
+        d.qfrc_applied[va] = hmodel.servo_torque(p, d, gains, qr[i], qdr[i], qddr[i])
         mujoco.mj_step(m, d)
         states[i + 1] = d.qpos[:7]
+        joints[i + 1] = d.qpos[p.qpos]
         if not np.isfinite(d.qpos[2]) or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             diverged = True
             break
@@ -207,7 +239,9 @@ def replay(trial: Trial, p: Plant, *, hold_only: bool = False) -> Replay:
     sim = np.full((n, 2), np.nan)
     if ok.any():
         sim[ok] = _rp(quat[ok]) + offset
-    return Replay(trial.code, t, imu, mocap_rp, sim, hold, pos, pos_sim, hold_pos, diverged)
+    tracking = np.sqrt(np.nanmean((joints - qr) ** 2, axis=0))
+    return Replay(trial.code, t, imu, mocap_rp, sim, hold, pos, pos_sim, hold_pos, diverged, trim,
+                  tracking)  # fmt: skip
 
 
 def _rms(x: np.ndarray) -> float:

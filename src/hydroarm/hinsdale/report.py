@@ -113,6 +113,8 @@ def to_json(
     for r in results:
         entry = _clean(r.metrics)
         entry["baselines"] = {b: _clean(r.baselines[b]) for b in BASELINES}
+        if params.trim:  # the trial's own trim, vehicle frame [N·m]
+            entry["trim_moment_Nm"] = [float(v) for v in r.replay.trim]
         trials[r.code] = entry
     medians = {k: median([r.metrics[k] for r in results]) for k in replay.METRICS}
     medians["baselines"] = {
