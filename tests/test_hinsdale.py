@@ -457,3 +457,14 @@ def test_a_replay_follows_the_recorded_joints() -> None:
     r = replay.replay(_shipped("012-3"), model.build())
     assert r.joint_rmse.shape == (4,)
     assert np.degrees(r.joint_rmse).max() < 0.3  # a PD alone: 1-2° at shoulder and elbow
+
+
+def test_validate_trim_reads_the_shipped_trimmed_table(tmp_path: Path) -> None:
+    params = config.read_params(config.trimmed_path())
+    assert params.trim
+    assert all(getattr(params, n) == 0.0 for n in set(config.FITTED) - set(config.TRIMMED))
+    out = tmp_path / "out"
+    assert cli.main(["validate", "hinsdale", "--trim", "--trials", "015-0", "--out", str(out),
+                     "--quiet"]) == 0  # fmt: skip
+    used = json.loads((out / "validation.json").read_text())["settings"]["parameters"]
+    assert used == dataclasses.asdict(config.attitude_set_only(params))

@@ -403,6 +403,11 @@ def write_table(fit: Fit, path: str | Path) -> None:
         "# issue 18): `hydroarm validate hinsdale` reads [hinsdale]; --published ignores it.",
         "[hinsdale]",
     ]
+    if fit.params.trim:
+        lines[:2] = [
+            "# Identified with each trial's own trim (hydroarm identify --trim, issue 18):",
+            "# `hydroarm validate hinsdale --trim` reads [hinsdale]; --published ignores it.",
+        ]
     lines += [f"{n} = {getattr(fit.params, n)!r}" for n in config.PARAMETERS]
     if fit.params.trim:
         lines += ["trim = true"]

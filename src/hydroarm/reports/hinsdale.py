@@ -136,7 +136,9 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
         "hydroarm validate hinsdale --published --trials 012-0 --out out/pub",
         "hydroarm validate hinsdale --data ~/UVMS-SysID-with-EAs/data/hinsdale-data-2023 \\",
         "    --trials 016-0 --out out/016        # a trial not shipped, from its original files",
+        "hydroarm validate hinsdale --trim --out out/trim             # each trial's own trim",
         "hydroarm identify --out tasks/hinsdale_identified.toml        # refit (training trials)",
+        "hydroarm identify --trim --out tasks/hinsdale_trimmed.toml    # refit with the trim",
         "```",
         "",
         "## What is compared",
@@ -294,8 +296,8 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
     return "\n".join(lines)
 
 
-def _not_beaten(results: Sequence[TrialResult], codes: Sequence[str]) -> str:
-    """A sentence naming the trials of ``codes`` where ``hold`` is as good as the model."""
+def hold_losses(results: Sequence[TrialResult], codes: Sequence[str]) -> list[str]:
+    """Where ``hold`` is as good as the model on the trials of ``codes``: "code (axis a° vs b°)"."""
     worse = []
     for r in results:
         if r.code not in codes:
@@ -306,6 +308,12 @@ def _not_beaten(results: Sequence[TrialResult], codes: Sequence[str]) -> str:
                 worse.append(
                     f"{r.code} ({axis} {fmt(r.metrics[k])}° vs {fmt(r.baselines['hold'][k])}°)"
                 )
+    return worse
+
+
+def _not_beaten(results: Sequence[TrialResult], codes: Sequence[str]) -> str:
+    """A sentence naming the trials of ``codes`` where ``hold`` is as good as the model."""
+    worse = hold_losses(results, codes)
     if not worse:
         return "The identified model beats `hold` in roll and pitch on every test trial."
     return (
@@ -637,13 +645,113 @@ def hold_mechanism(
         )
         + ". That is a trim that differs from trial to trial (or the IMU's own drift), "
         "which fixed parameters can only average; `hold` wins where the vehicle barely "
-        "moves and its start is the best estimate of its trim. Nothing is changed: no "
-        "bug or wrong initial state shows (the start is the measured one on every "
-        "trial). A trim estimated per trial from its own first second (a moment making "
-        "the first pose's rest the measured attitude) would remove an offset present at "
-        "the start, not one that appears as the arm moves, and would redefine the "
-        "attitude set (the centre of buoyancy and the IMU's offsets are fitted without "
-        "it): left as an open question.",
+        "moves and its start is the best estimate of its trim. No wrong initial state "
+        "shows (the start is the measured one on every trial). "
+        "A trim taken per trial from its own start removes an offset present at "
+        "the start, not one that appears as the arm moves: measured in \"Each trial's own "
+        'trim" below.',
+    ]
+    return "\n".join(lines)
+
+
+def trim_text(
+    default: Sequence[TrialResult],
+    trimmed: Sequence[TrialResult],
+    published_trim: Sequence[TrialResult],
+    params: Params,
+    confidence: dict,
+    fit_text: str,
+) -> str:
+    """The section on each trial's own trim (Markdown).
+
+    ``default``: ``validate``'s default replays (the identified attitude set);
+    ``trimmed``: ``validate --trim`` (the attitude set identified with the trim,
+    ``params``); ``published_trim``: the published configuration with the trim.
+    """
+    test, train = data.TEST, data.TRAINING
+    rows = {"published, each trial trimmed (`--published --trim`)": published_trim,
+            "identified with the trim (`validate --trim`)": trimmed,
+            "identified, untrimmed (`validate`'s default)": default}  # fmt: skip
+    lift, _ = config.buoyancy(params)
+    lines = [
+        "## Each trial's own trim (`validate --trim`)",
+        "",
+        "The vehicle's trim differs from trial to trial by tenths of a degree (the IMU "
+        "reads one arm pose differently on two trials, above), which fixed parameters can "
+        "only average. With `--trim` each replay carries a constant moment on the vehicle "
+        "(`hydroarm.hinsdale.replay.trim_moment`, vehicle frame) that makes the trial's "
+        "measured initial state a rest with the arm at its first pose: it assumes what "
+        "`hold` assumes, that the vehicle is at rest at its start, and uses nothing of the "
+        "trial but the samples its initial state is made of (its first 0.2 s). With it "
+        "the static offsets (the centre of "
+        "buoyancy's horizontal shift, the IMU's mounting) no longer set the attitude at "
+        "rest, so `hydroarm identify --trim` fits what shapes the response to the arm's "
+        f"motion ({', '.join(f'`{n}`' for n in config.TRIMMED)}) on the same training "
+        "trials, the static offsets left at their published zero "
+        "(`tasks/hinsdale_trimmed.toml`; its heave set fitted as in the untrimmed fit).",
+        "",
+        fit_text,
+        "",
+        "| parameter | value | ± 1σ | unit | meaning |",
+        "| --- | ---: | ---: | --- | --- |",
+        *(
+            f"| `{n}` | {getattr(params, n):.4g} | {confidence.get(n, math.nan):.3g} | "
+            f"{config.UNITS[n] or '–'} | "
+            f"{config.MEANINGS[n].replace('… ', 'the vehicle’s own centre of buoyancy ')} |"
+            for n in config.TRIMMED
+        ),
+        "",
+        "Test trials (median RMSE against the IMU; training trials beside them):",
+        "",
+        "| configuration | roll [°] | pitch [°] | beats `hold` on | position [m] | "
+        "training roll / pitch [°] |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for name, results in rows.items():
+        te, tr = _medians(results, test), _medians(results, train)
+        lines.append(
+            f"| {name} | {fmt(te['roll_rmse_deg'])} | {fmt(te['pitch_rmse_deg'])} | "
+            f"{te['beats_hold']} of {te['n']} | {fmt(te['position_rmse_m'], 3)} | "
+            f"{fmt(tr['roll_rmse_deg'])} / {fmt(tr['pitch_rmse_deg'])} |"
+        )
+    lines += [
+        "",
+        "| trial | roll RMSE [°]: default → trimmed | pitch RMSE [°] | `hold` roll / pitch "
+        "[°] | trim roll, pitch [N·m] | as a shift of the buoyancy [mm] |",
+        "| --- | --- | --- | ---: | ---: | ---: |",
+    ]
+    by_code = {r.code: r for r in default}
+    for r in trimmed:
+        if r.code not in test:
+            continue
+        d, m, h = by_code[r.code].metrics, r.metrics, r.baselines["hold"]
+        tau = r.replay.trim
+        lines.append(
+            f"| {r.code} | {fmt(d['roll_rmse_deg'])} → {fmt(m['roll_rmse_deg'])} | "
+            f"{fmt(d['pitch_rmse_deg'])} → {fmt(m['pitch_rmse_deg'])} | "
+            f"{fmt(h['roll_rmse_deg'])} / {fmt(h['pitch_rmse_deg'])} | "
+            f"{tau[0]:+.3f}, {tau[1]:+.3f} | {np.hypot(tau[0], tau[1]) / lift * 1000:.2f} |"
+        )
+    shifts = [np.hypot(*r.replay.trim[:2]) / lift * 1000 for r in trimmed]
+    moments = np.array([r.replay.trim[:2] for r in trimmed])
+    mean, spread = moments.mean(axis=0), moments.std(axis=0)
+    lines += [
+        "",
+        f"Over all {len(trimmed)} trials the trim is the buoyancy's line of action moved by "
+        f"{min(shifts):.2f}–{max(shifts):.2f} mm (median {median(shifts):.2f} mm). Its mean, "
+        f"{mean[0]:+.3f} N·m in roll and {mean[1]:+.3f} N·m in pitch, is the configuration's "
+        "own static offset, which the untrimmed fit gives to the centre of buoyancy's shift "
+        "and the IMU's mounting; its spread from trial to trial, "
+        f"{spread[0]:.3f} and {spread[1]:.3f} N·m (one standard deviation), is what fixed "
+        "parameters cannot follow: a weight, a foam or the tether a little off from one "
+        "trial to the next, or the IMU's drift. With the trim the links' drag scale is "
+        f"{params.link_drag:.2f} ± {confidence.get('link_drag', math.nan):.2f}: the "
+        "attitude alone hardly tells it. "
+        + (
+            "`hold` is as good as or better than the trimmed model on " + ", ".join(losses) + "."
+            if (losses := hold_losses(trimmed, test))
+            else "The trimmed model beats `hold` in roll and pitch on every test trial."
+        ),
     ]
     return "\n".join(lines)
 
@@ -687,6 +795,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             c for c in data.TEST if identify.start_speed(trials[c], p_pub) > fast
         ]
     text = markdown(published, identified, params, confidence, fit_text, as_named, **extra)
+    trimmed_path = config.trimmed_path()
+    if identified is not None and trimmed_path.is_file():
+        trim_params = config.attitude_set_only(config.read_params(trimmed_path))
+        text += (
+            "\n"
+            + trim_text(
+                extra["attitude_only"],
+                validate(folder, data.SHIPPED, trim_params),
+                validate(folder, data.SHIPPED, Params(trim=True)),
+                trim_params,
+                identify.read_confidence(trimmed_path),
+                identify.read_summary(trimmed_path),
+            )
+            + "\n"
+        )
     with outputs.atomic_path(args.out) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return 0
