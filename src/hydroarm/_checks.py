@@ -6,7 +6,8 @@ scalar), :func:`triple` (the same as a 3-tuple, for frozen dataclass fields) and
 :func:`series` (a finite (N, 3) record). Each takes the exception class to raise, so
 that a parameter (a ``ParameterError``) and a state (a :class:`StateError`) keep
 their kinds. The values of configuration files have their own family in
-:mod:`hydroarm.config`.
+:mod:`hydroarm.config`. Beside them, the hot paths' cheap forms of numpy's:
+:func:`all_finite` and :func:`clip`.
 """
 
 from __future__ import annotations
@@ -64,16 +65,30 @@ def series(name: str, value: object, n: int, width: int = 3) -> np.ndarray:
     return arr
 
 
-def all_finite(arr: np.ndarray) -> bool:
-    """Whether every entry of the float array is finite (fast for the small state vectors).
+def all_finite(*arrays: np.ndarray) -> bool:
+    """Whether every entry of the float arrays is finite (fast for the small state vectors).
 
     For up to 64 entries the floats are checked one by one in Python, which costs a
     fifth of ``np.isfinite(arr).all()`` on such sizes (this runs on every state
     handed between layers, every control period); larger arrays use numpy.
     """
-    if arr.size <= 64:
-        return all(map(math.isfinite, arr.ravel().tolist()))
-    return bool(np.isfinite(arr).all())
+    for arr in arrays:
+        if arr.size <= 64:
+            if not all(map(math.isfinite, arr.ravel().tolist())):
+                return False
+        elif not np.isfinite(arr).all():
+            return False
+    return True
+
+
+def clip(value: np.ndarray, low: np.ndarray | float, high: np.ndarray | float) -> np.ndarray:
+    """``np.clip(value, low, high)`` of float arrays, at half its cost.
+
+    The same numbers (NaN passes through): numpy's clip of floats is min(max(·, low),
+    high), behind wrapper layers that cost more than the operation on a control
+    period's small vectors.
+    """
+    return np.minimum(np.maximum(value, low), high)
 
 
 def vector(

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hydroarm._checks import vector
+from hydroarm._checks import clip, vector
 from hydroarm.params import ParameterError, finite_field
 from hydroarm.plant import JOINT_NAMES
 
@@ -272,7 +272,7 @@ class ActuatorDriver:
         motor = tau / self._scale
         lo, hi = self._lo, self._hi
         self._saturated = (motor < lo) | (motor > hi)
-        self._last = np.clip(motor, lo, hi)
+        self._last = clip(motor, lo, hi)
         if not self._queue:
             return self._last.copy()
         self._queue.append(self._last.copy())

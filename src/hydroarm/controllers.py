@@ -49,7 +49,7 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol
 import numpy as np
 
 from hydroarm import trajectories
-from hydroarm._checks import vector
+from hydroarm._checks import clip, vector
 from hydroarm.adaptation import PayloadAdaptation, PayloadEstimator
 from hydroarm.arms.dynamics import ArmDynamics
 from hydroarm.drive import CommandFilter, DriveModel
@@ -337,9 +337,9 @@ class ObserverController:
             drive = self.predictor.drive
             raw = self._command(tau)
             # the drive's limit is the driver's (ActuatorParams.command_limit)
-            limit = np.minimum(limit, drive.limit)
+            limit = np.minimum(limit, drive.limits)
             self._saturated = np.abs(raw) > limit
-            command = np.clip(raw, -limit, limit)
+            command = clip(raw, -limit, limit)
             if self.command_filter is not None:
                 command = self.command_filter(command)
             self.predictor.predict(command)
@@ -349,10 +349,10 @@ class ObserverController:
             # model (the reference) runs on τ_RC alone
             total = tau - self.observer.correction  # type: ignore[union-attr]
             self._saturated = np.abs(total) > limit
-            self.observer.predict(np.clip(tau, -limit, limit))
-            return np.clip(total, -limit, limit)
+            self.observer.predict(clip(tau, -limit, limit))
+            return clip(total, -limit, limit)
         self._saturated = np.abs(tau) > limit
-        tau = np.clip(tau, -limit, limit)
+        tau = clip(tau, -limit, limit)
         self.observer.predict(tau)
         return tau
 
@@ -461,13 +461,14 @@ class MRCController(ObserverController):
         assert pred is not None
         drive, T = pred.drive, self.period
         c0 = self._command(tau_now)
-        q1, qd1, _ = pred.predict_ahead(np.clip(c0, -self.torque_limit, self.torque_limit))
+        q1, qd1, _ = pred.predict_ahead(clip(c0, -self.torque_limit, self.torque_limit))
         M1, bias1 = pred.mass_matrix_and_bias(q1, qd1)
         q_ref1 = q_ref + T * qd_ref + 0.5 * T * T * qdd_ref
         qd_ref1 = qd_ref + T * qdd_ref
         tau0 = self._law(M1, bias1, q1, qd1, q_ref1, qd_ref1, qdd_ref)
         s_q, s_v = pred.command_sensitivity
-        G = -M @ np.diag(self._KP * s_q + self._KD * s_v) @ np.linalg.inv(M) * drive.gain
+        # −M diag(v) M⁻¹ k, the diagonal product as the column scaling it is
+        G = (-M * (self._KP * s_q + self._KD * s_v)) @ np.linalg.inv(M) * drive.gain
         # c = inverse(τ), τ = τ0 + G(c − c0), with inverse(τ) = (τ − α τ̂_a)/scale
         # (or τ/k without inversion): solve for c, return its τ
         alpha = drive.alpha if self.invert_lag else 0.0

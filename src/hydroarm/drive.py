@@ -31,10 +31,12 @@ if the nominal lag is right).
 from __future__ import annotations
 
 import math
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
+from hydroarm._checks import clip
 from hydroarm.actuators import ActuatorParams
 from hydroarm.params import ParameterError
 
@@ -114,10 +116,17 @@ class DriveModel:
         """exp(−T/τ): the share of τ_a(t_k) left at t_k + T (0 without lag)."""
         return math.exp(-self.period / self.lag) if self.lag > 0.0 else 0.0
 
+    @functools.cached_property
+    def limits(self) -> np.ndarray:
+        """:attr:`limit` as an array: () for one limit, (n,) for one per joint [N·m]."""
+        limits = np.asarray(self.limit, dtype=float)
+        limits.flags.writeable = False
+        return limits
+
     def clip(self, command: np.ndarray) -> np.ndarray:
         """The command (n,) [N·m] clipped to ±limit, as the driver will clip it."""
-        limit = np.asarray(self.limit)
-        return np.clip(command, -limit, limit)
+        limit = self.limits
+        return clip(command, -limit, limit)
 
     def advance(
         self, tau_a: np.ndarray, command: np.ndarray, dt: float
@@ -137,25 +146,30 @@ class DriveModel:
 
     def advance_steps(
         self, tau_a: np.ndarray, command: np.ndarray, dt: float, steps: int
-    ) -> tuple[list[np.ndarray], np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`advance` over ``steps`` intervals of ``dt`` [s] under one held command.
 
         Returns:
-            (the mean joint torque over each interval, steps × (n,); the joint torque
-            at the end (n,)) [N·m], the same numbers as ``steps`` calls of
-            :meth:`advance`.
+            (the mean joint torque over each interval (steps, n); the joint torque at
+            the end (n,)) [N·m], the same numbers as ``steps`` calls of :meth:`advance`.
         """
-        target = self.gain * command
+        target = self.gain * np.asarray(command, dtype=float)
         if self.lag == 0.0:
-            return [target] * steps, target
+            return np.tile(target, (steps, 1)), target
         decay = math.exp(-dt / self.lag)
         ratio, rise = self.lag / dt, 1.0 - decay
+        # joint by joint on Python floats: numpy's elementwise arithmetic on the (n,)
+        # arrays, the same operations in the same order (so the same roundings), at a
+        # fraction of the cost of a numpy call per operation (this runs twice per
+        # control period, over every substep of the observer's model)
+        goal = target.tolist()
+        now = np.asarray(tau_a, dtype=float).tolist()
         means = []
         for _ in range(steps):
-            gap = tau_a - target
-            means.append(target + gap * ratio * rise)
-            tau_a = target + gap * decay
-        return means, tau_a
+            gaps = [a - g for a, g in zip(now, goal, strict=True)]
+            means.append([g + e * ratio * rise for g, e in zip(goal, gaps, strict=True)])
+            now = [g + e * decay for g, e in zip(goal, gaps, strict=True)]
+        return np.array(means), np.array(now)
 
     def inverse(self, tau_a: np.ndarray, tau_target: np.ndarray) -> np.ndarray:
         """The command (n,) [N·m], not clipped, that takes τ_a to ``tau_target`` in one period."""

@@ -147,10 +147,12 @@ _UNSTABLE = (
 _UNSTABLE_INDEX = tuple(int(w) for w in _UNSTABLE)
 
 
-def _instability_warnings(data: mujoco.MjData) -> int:
-    """How many times MuJoCo found this data's state unstable (and reset it)."""
-    # one read of the counters (this runs twice per model step of the observer)
-    number = data.warning.number
+def _instability_warnings(number: np.ndarray) -> int:
+    """How many times MuJoCo found a data's state unstable (and reset it).
+
+    Args:
+        number: the data's warning counters, ``data.warning.number``.
+    """
     return int(sum(number[i] for i in _UNSTABLE_INDEX))
 
 
@@ -211,6 +213,8 @@ class ModelIntegrator:
                     ),
                 )  # fmt: skip
             self._mj = (mj_model, mujoco.MjData(mj_model), mujoco.MjData(mj_model))
+            d = self._mj[1]
+            self._views = (d.qpos, d.qvel, d.qfrc_applied, d.warning.number)
             self._payload_body = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, "payload")
         m = self._mj[0]
         m.body_mass[self._payload_body] = 0.0 if payload is None else payload.mass
@@ -237,20 +241,23 @@ class ModelIntegrator:
                 q, qd = self.model.step_rk4(q, qd, tau, self.timestep)
             return q, qd
         m, d, _ = self._mj
-        d.qpos[:], d.qvel[:] = q, qd
-        bad = _instability_warnings(d)
+        # the data's arrays, looked up once (each attribute read makes a new view)
+        qpos, qvel, applied, warnings = self._views
+        qpos[:], qvel[:] = q, qd
+        bad = _instability_warnings(warnings)
+        step = mujoco.mj_step
         for tau in taus:
-            d.qfrc_applied[:] = tau
-            mujoco.mj_step(m, d)
+            applied[:] = tau
+            step(m, d)
         # MuJoCo resets a step whose state or acceleration is not finite (and warns):
         # the model has diverged, which must end the episode, not restart it quietly
-        if _instability_warnings(d) != bad or not (all_finite(d.qpos) and all_finite(d.qvel)):
+        if _instability_warnings(warnings) != bad or not all_finite(qpos, qvel):
             raise NonFiniteError(
                 "the controller's model diverged (MuJoCo found its state unstable; "
                 f"largest |q̇| {float(np.max(np.abs(qd))):.3g} rad/s at the start, "
                 f"|τ| {float(np.max(np.abs(taus))):.3g} N·m)"
             )
-        return d.qpos.copy(), d.qvel.copy()
+        return qpos.copy(), qvel.copy()
 
     def mass_matrix_and_bias(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """M(q) (n, n) [kg·m²] and b(q, q̇) (n,) [N·m]; tests hold the backends equal."""
@@ -850,7 +857,7 @@ class PredictorObserver:
         q, qd, tau_a = state
         dt = self.period / self.substeps
         means, tau_a = self.drive.advance_steps(tau_a, command, dt, self.substeps)
-        taus = [mean + self._d for mean in means]
+        taus = means + self._d  # (substeps, n)
         if isinstance(self._model, ModelIntegrator):  # the substeps in one native loop
             q, qd = self._model.steps(q, qd, taus)
         else:
