@@ -55,8 +55,7 @@ def payload_regressor(
         gravity: g [m/s²] along −z.
     """
     if isinstance(arm, ArmModel):
-        J = arm_kinematics.jacobian(arm, q)
-        Jd = arm_kinematics.jacobian_dot(arm, q, qd)
+        J, Jd = arm_kinematics.jacobian_and_dot(arm, q, qd)
     else:
         J = kinematics.jacobian(arm, q)
         Jd = kinematics.jacobian_dot(arm, q, qd)

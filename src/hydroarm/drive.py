@@ -30,8 +30,8 @@ if the nominal lag is right).
 
 from __future__ import annotations
 
-import math
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -166,9 +166,13 @@ class DriveModel:
         now = np.asarray(tau_a, dtype=float).tolist()
         means = []
         for _ in range(steps):
-            gaps = [a - g for a, g in zip(now, goal, strict=True)]
-            means.append([g + e * ratio * rise for g, e in zip(goal, gaps, strict=True)])
-            now = [g + e * decay for g, e in zip(goal, gaps, strict=True)]
+            mean, end = [], []
+            for a, g in zip(now, goal):  # noqa: B905 (equal lengths; strict costs here)
+                gap = a - g
+                mean.append(g + gap * ratio * rise)
+                end.append(g + gap * decay)
+            means.append(mean)
+            now = end
         return np.array(means), np.array(now)
 
     def inverse(self, tau_a: np.ndarray, tau_target: np.ndarray) -> np.ndarray:

@@ -721,6 +721,7 @@ class PredictorObserver:
         self._lq = sized("observer l_q", gains.l_q, self.n)
         self._lv = sized("observer l_v", gains.l_v, self.n)
         self._la = sized("observer l_a", gains.l_a, self.n)
+        self._estimates_disturbance = bool(np.any(self._la))
         self._model = ModelIntegrator(
             model, timestep=self.period / self.substeps, integrator=integrator
         )
@@ -784,7 +785,7 @@ class PredictorObserver:
             # the base is at the instant the reading refers to
             err = q_meas - q
             self._err = err
-            if np.any(self._la):
+            if self._estimates_disturbance:
                 M, _ = self.mass_matrix_and_bias(q, qd)
                 self._d = self._d + M @ (self._la * err)
             q = q + self._lq * err

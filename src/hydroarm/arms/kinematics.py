@@ -75,6 +75,25 @@ def jacobian_dot(arm: ArmModel, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     return jdp
 
 
+def jacobian_and_dot(arm: ArmModel, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(:func:`jacobian`, :func:`jacobian_dot`) at (q, q̇), from one kinematics pass.
+
+    The same numbers as the two calls (a test holds them equal), for the payload
+    estimate's regressor, which needs both every control period.
+    """
+    model = arm.model
+    data = _data(arm, q)
+    mujoco.mj_comPos(model, data)
+    jacp = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, data, jacp, None, arm.tool_site_id)
+    data.qvel[:] = vector("qd", qd, arm.n)
+    mujoco.mj_comVel(model, data)
+    jdp = np.zeros((3, model.nv))
+    site = data.site_xpos[arm.tool_site_id]
+    mujoco.mj_jacDot(model, data, jdp, None, site, int(model.site_bodyid[arm.tool_site_id]))
+    return jacp, jdp
+
+
 def inverse(
     arm: ArmModel,
     target: np.ndarray,
