@@ -407,6 +407,7 @@ class MRCController(ObserverController):
         self.gains = gains
         self._KP = sized("[controller.mrc] K_P", gains.K_P, self.n)
         self._KD = sized("[controller.mrc] K_D", gains.K_D, self.n)
+        self._eye = np.eye(self.n)
 
     def reset(self, obs: Mapping[str, Any]) -> None:
         """Start at the first sample: the observer takes the measured position at rest."""
@@ -473,9 +474,10 @@ class MRCController(ObserverController):
         # (or τ/k without inversion): solve for c, return its τ
         alpha = drive.alpha if self.invert_lag else 0.0
         scale = drive.gain * (1.0 - alpha)
-        rhs = tau0 - G @ c0 - alpha * pred.joint_torque
-        c = np.linalg.solve(scale * np.eye(self.n) - G, rhs)
-        return scale * c + alpha * pred.joint_torque
+        tau_a = pred.joint_torque
+        rhs = tau0 - G @ c0 - alpha * tau_a
+        c = np.linalg.solve(scale * self._eye - G, rhs)
+        return scale * c + alpha * tau_a
 
 
 class PIDController(ObserverController):

@@ -315,8 +315,8 @@ class _ArmRecorder:
     def after_step(self, ts: object) -> None:
         driver = self.task.driver  # type: ignore[attr-defined]
         ctl = self.ctl
-        ctl["motor_command"].append(driver.last_command.copy())
-        ctl["saturated"].append(driver.saturated.copy())
+        ctl["motor_command"].append(driver.last_command)  # copies already
+        ctl["saturated"].append(driver.saturated)
         ctl["reward"].append(np.float64(ts.reward))  # type: ignore[attr-defined]
         wind = self.physics.model.opt.wind  # type: ignore[attr-defined]
         ctl["current"].append(np.array(wind, dtype=float))
@@ -355,18 +355,18 @@ def run_episode(
 
 def check_plant(physics: object) -> None:
     """Raise :class:`Divergence` if the plant's state is non-finite or MuJoCo warned."""
-    data = physics.data  # type: ignore[attr-defined]
-    if not all_finite(data.qpos) or not all_finite(data.qvel):
+    data = physics.data.ptr  # type: ignore[attr-defined]  (MuJoCo's own: cheaper reads)
+    if not all_finite(data.qpos, data.qvel):
         raise Divergence(float(data.time), "the plant's state became non-finite")
-    warned = np.flatnonzero(data.warning.number[:] > 0)
-    if warned.size:
-        names = ", ".join(mujoco.mjtWarning(int(i)).name for i in warned)
+    counts = data.warning.number.tolist()
+    if any(counts):
+        names = ", ".join(mujoco.mjtWarning(i).name for i, c in enumerate(counts) if c > 0)
         raise Divergence(float(data.time), f"MuJoCo warned: {names}")
 
 
 def state_row(physics: object) -> np.ndarray:
     """The plant now, as a row of ``ArmPhysics.records()``: time, qpos, qvel, sensordata."""
-    data = physics.data  # type: ignore[attr-defined]
+    data = physics.data.ptr  # type: ignore[attr-defined]
     return np.concatenate([[data.time], data.qpos, data.qvel, data.sensordata])
 
 

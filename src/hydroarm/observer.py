@@ -144,7 +144,7 @@ _UNSTABLE = (
 )
 
 
-_UNSTABLE_INDEX = tuple(int(w) for w in _UNSTABLE)
+_BADQPOS, _BADQVEL, _BADQACC = (int(w) for w in _UNSTABLE)
 
 
 def _instability_warnings(number: np.ndarray) -> int:
@@ -153,7 +153,8 @@ def _instability_warnings(number: np.ndarray) -> int:
     Args:
         number: the data's warning counters, ``data.warning.number``.
     """
-    return int(sum(number[i] for i in _UNSTABLE_INDEX))
+    counts = number.tolist()  # one read of the counters (twice per model prediction)
+    return counts[_BADQPOS] + counts[_BADQVEL] + counts[_BADQACC]
 
 
 class ModelIntegrator:
@@ -213,8 +214,9 @@ class ModelIntegrator:
                     ),
                 )  # fmt: skip
             self._mj = (mj_model, mujoco.MjData(mj_model), mujoco.MjData(mj_model))
-            d = self._mj[1]
+            d, e = self._mj[1], self._mj[2]
             self._views = (d.qpos, d.qvel, d.qfrc_applied, d.warning.number)
+            self._terms_views = (e.qpos, e.qvel, e.qfrc_bias, e.qfrc_passive)
             self._payload_body = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, "payload")
         m = self._mj[0]
         m.body_mass[self._payload_body] = 0.0 if payload is None else payload.mass
@@ -264,9 +266,10 @@ class ModelIntegrator:
         if self._mj is None:
             return self.model.mass_matrix_and_bias(q, qd)
         m, _, d = self._mj
-        d.qpos[:], d.qvel[:] = q, qd
+        qpos, qvel, bias, passive = self._terms_views
+        qpos[:], qvel[:] = q, qd
         mujoco.mj_forward(m, d)
-        return plant.joint_inertia(m, d), d.qfrc_bias - d.qfrc_passive
+        return plant.joint_inertia(m, d), bias - passive
 
 
 class PDObserver:

@@ -23,6 +23,7 @@ saturation; the actuator driver turns them into motor commands (see
 from __future__ import annotations
 
 import collections
+import math
 
 import mujoco
 import numpy as np
@@ -144,8 +145,23 @@ class TrackingTask(base.Task):
     def get_reward(self, physics: ArmPhysics) -> float:
         """−‖p_ref − p‖ [m] at the current time."""
         t = min(float(physics.data.time), self.config.duration)
-        p_ref, _, _ = self.reference.traj.sample(t)
-        return -float(np.linalg.norm(p_ref - physics.tool_position()))
+        gap = desired_point(self, t) - physics.tool_position()
+        return -math.sqrt(gap.dot(gap))  # np.linalg.norm's own sum and root, unwrapped
+
+
+def desired_point(task: base.Task, t: float) -> np.ndarray:
+    """The desired tool position p_ref (3,) [m] at time t [s] (already clamped to the end).
+
+    The task's trajectory sampled once per time: a step's reward and its observation
+    both need it at the same instant. The caller must not change the array.
+    """
+    traj = task.reference.traj  # type: ignore[attr-defined]
+    memo = task.__dict__.get("_desired_point")
+    if memo is not None and memo[0] == t and memo[1] is traj:
+        return memo[2]
+    p_ref = traj.sample(t)[0]
+    task._desired_point = (t, traj, p_ref)  # type: ignore[attr-defined]
+    return p_ref
 
 
 def arm_observation(task: base.Task, physics: ArmPhysics) -> collections.OrderedDict:
@@ -157,7 +173,7 @@ def arm_observation(task: base.Task, physics: ArmPhysics) -> collections.Ordered
     t = float(physics.data.time)
     end = task.config.duration  # type: ignore[attr-defined]
     q_ref, qd_ref, qdd_ref = task.reference.sample(min(t, end))  # type: ignore[attr-defined]
-    p_ref, _, _ = task.reference.traj.sample(min(t, end))  # type: ignore[attr-defined]
+    p_ref = desired_point(task, min(t, end)).copy()
     obs = collections.OrderedDict()
     obs["time"] = np.array(t)
     obs["joint_pos"] = task.sensor.measure(physics.joint_angles())  # type: ignore[attr-defined]
