@@ -282,3 +282,152 @@ def test_any_arms_reference_is_its_quintic_spline_with_the_derivatives() -> None
     q, qd, qdd = ref.sample(traj.duration + 1.0)
     np.testing.assert_array_equal(q, ref.knots[-1])
     assert not qd.any() and not qdd.any()
+
+
+# --- issue 17, second round (speed): the Alpha-class arm's 100 Hz period -------------
+
+
+def test_drive_lag_over_substeps_on_floats_is_numpys_arithmetic() -> None:
+    # DriveModel.advance_steps runs twice per period over every substep of the
+    # observer's model on Python floats: the same roundings as numpy's loop on arrays
+    from hydroarm.drive import DriveModel
+
+    rng = np.random.default_rng(17)
+    for lag, steps in ((0.02, 5), (0.3, 1), (1e-4, 7), (0.0, 5)):
+        drive = DriveModel(lag=lag, gain=0.87, limit=10.0, period=0.01)
+        for _ in range(200):
+            tau_a, command = rng.normal(0.0, 5.0, (2, 4))
+            dt = 0.01 / steps
+            target, means, tau = drive.gain * command, [], tau_a
+            for _ in range(steps):  # the straightforward loop on arrays
+                if lag == 0.0:
+                    means.append(target)
+                    tau = target
+                    continue
+                decay = np.exp(-dt / lag)
+                gap = tau - target
+                means.append(target + gap * (lag / dt) * (1.0 - decay))
+                tau = target + gap * decay
+            got_means, got_end = drive.advance_steps(tau_a, command, dt, steps)
+            assert got_means.shape == (steps, 4)
+            assert np.array_equal(got_means, np.array(means))
+            assert np.array_equal(got_end, tau)
+            mean, end = drive.advance(tau_a, command, dt)
+            assert np.array_equal(mean, got_means[0]) or steps > 1
+
+
+def test_clip_and_all_finite_are_numpys() -> None:
+    from hydroarm._checks import all_finite, clip
+
+    rng = np.random.default_rng(4)
+    x = rng.normal(0.0, 3.0, (3000, 4))
+    x[::7, 1], x[::11, 2], x[::13, 0], x[::17, 3] = np.nan, 0.0, -0.0, np.inf
+    lo, hi = -rng.uniform(0.1, 2.0, 4), rng.uniform(0.1, 2.0, 4)
+    for a, b in ((lo, hi), (hi, lo), (lo, lo), (-1.0, 1.0), (-np.inf, np.inf)):
+        for row in x:
+            expected = np.clip(row, a, b)
+            got = clip(row, a, b)
+            same = np.isnan(expected) == np.isnan(got)
+            assert same.all()
+            assert np.array_equal(np.signbit(got), np.signbit(expected)) or np.isnan(got).any()
+            assert np.array_equal(np.nan_to_num(got), np.nan_to_num(expected))
+    big = rng.normal(size=100)
+    for arrays in ((x[0], x[1]), (x[1],), (x[3], big), (big, x[7]), (x[2], x[4], x[5])):
+        assert all_finite(*arrays) == bool(np.isfinite(np.concatenate(arrays)).all())
+    assert all_finite()
+
+
+def test_law_ahead_gain_is_the_diagonal_product() -> None:
+    # the look-ahead's G = −M diag(v) M⁻¹ k, with the diagonal product as a column
+    # scaling: the same numbers as the matrix product
+    rng = np.random.default_rng(8)
+    for n in (3, 4, 6):
+        for _ in range(300):
+            a = rng.normal(size=(n, n))
+            M = a @ a.T + n * np.eye(n)
+            v, k = rng.uniform(1e-4, 50.0, n), rng.uniform(0.5, 1.0)
+            straightforward = -M @ np.diag(v) @ np.linalg.inv(M) * k
+            assert np.array_equal((-M * v) @ np.linalg.inv(M) * k, straightforward)
+
+
+def test_jacobian_and_its_derivative_from_one_pass_are_the_two_calls() -> None:
+    # the payload regressor takes both from one kinematics pass of any arm
+    from hydroarm import arms
+    from hydroarm.adaptation import payload_regressor
+    from hydroarm.arms import kinematics as arm_kinematics
+
+    rng = np.random.default_rng(6)
+    for arm in (arms.load("alpha5"), arms.load("generic6"), arms.load("alpha5")):
+        for _ in range(20):
+            q, qd, qdd = rng.uniform(-1, 1, (3, arm.n))
+            J, Jd = arm_kinematics.jacobian_and_dot(arm, q, qd)
+            np.testing.assert_array_equal(J, arm_kinematics.jacobian(arm, q))
+            np.testing.assert_array_equal(Jd, arm_kinematics.jacobian_dot(arm, q, qd))
+            accel = J @ qdd + Jd @ qd
+            accel[2] += 9.81
+            np.testing.assert_array_equal(
+                payload_regressor(arm, q, qd, qdd, gravity=9.81), J.T @ accel
+            )
+
+
+def test_the_observers_model_steps_are_a_plain_mj_step_loop() -> None:
+    # ModelIntegrator.steps reuses its data's array views: the states of a copy of its
+    # data (the solver's warm start is history) stepped the straightforward way, and a
+    # divergence still detected
+    import copy
+
+    from hydroarm._checks import NonFiniteError
+
+    exp = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
+    policy = experiment.make_policy(exp, controllers.MRC)
+    integrator = policy.observer._model  # type: ignore[union-attr]
+    m = integrator._mj[0]
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        q, qd = rng.uniform(-1, 1, (2, m.nq))
+        taus = rng.normal(0.0, 2.0, (5, m.nv))
+        d = copy.copy(integrator._mj[1])
+        d.qpos[:], d.qvel[:] = q, qd
+        for tau in taus:
+            d.qfrc_applied[:] = tau
+            mujoco.mj_step(m, d)
+        got_q, got_qd = integrator.steps(q, qd, taus)
+        np.testing.assert_array_equal(got_q, d.qpos)
+        np.testing.assert_array_equal(got_qd, d.qvel)
+        e = copy.copy(integrator._mj[2])
+        M, bias = integrator.mass_matrix_and_bias(q, qd)
+        e.qpos[:], e.qvel[:] = q, qd
+        mujoco.mj_forward(m, e)
+        np.testing.assert_array_equal(M, plant.joint_inertia(m, e))
+        np.testing.assert_array_equal(bias, e.qfrc_bias - e.qfrc_passive)
+    with pytest.raises(NonFiniteError, match="controller's model diverged"):
+        integrator.steps(np.zeros(m.nq), np.full(m.nv, 1e300), [np.zeros(m.nv)])
+
+
+def test_a_step_samples_its_desired_point_once_for_reward_and_observation(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from hydroarm.suite import build_environment
+
+    exp = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
+    env, task = build_environment(exp.env)
+    traj = task.reference.traj
+    times = []
+    sample = type(traj).sample
+
+    def counted(self: object, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        times.append(t)
+        return sample(self, t)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(type(traj), "sample", counted)
+    ts = env.reset()
+    steps = 30
+    for _ in range(steps):
+        previous = ts.observation["p_ref"]
+        ts = env.step(np.zeros(exp.env.n))
+        p = env.physics.tool_position()
+        # the reward is −‖p_ref − p‖ with numpy's norm, the observation's p_ref the same
+        assert ts.reward == -float(np.linalg.norm(sample(traj, times[-1])[0] - p))
+        np.testing.assert_array_equal(ts.observation["p_ref"], sample(traj, times[-1])[0])
+        assert ts.observation["p_ref"] is not previous
+    assert len(times) == steps + 1 == len(set(times))
