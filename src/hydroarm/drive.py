@@ -111,7 +111,7 @@ class DriveModel:
             period=params.control_period,
         )
 
-    @property
+    @functools.cached_property
     def alpha(self) -> float:
         """exp(−T/τ): the share of τ_a(t_k) left at t_k + T (0 without lag)."""
         return math.exp(-self.period / self.lag) if self.lag > 0.0 else 0.0

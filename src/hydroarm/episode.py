@@ -299,7 +299,7 @@ class _ArmRecorder:
         return action
 
     def nonfinite(self, action: np.ndarray) -> str | None:
-        if all_finite(np.asarray(action, dtype=float)) and all_finite(np.asarray(self.q_hat)):
+        if all_finite(action, self.q_hat):  # both float arrays (checked_torque, _estimate)
             return None
         return f"torque {action.tolist()}, estimate {np.asarray(self.q_hat).tolist()}"
 

@@ -268,7 +268,11 @@ class ModelIntegrator:
         m, _, d = self._mj
         qpos, qvel, bias, passive = self._terms_views
         qpos[:], qvel[:] = q, qd
-        mujoco.mj_forward(m, d)
+        # the stages of mj_forward that make M (with the added mass, from the passive
+        # callback) and b: its actuation, acceleration, constraint forces and sensors
+        # would be thrown away (the same M and b, tested)
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_fwdVelocity(m, d)
         return plant.joint_inertia(m, d), bias - passive
 
 

@@ -126,17 +126,17 @@ class JointSensor:
         """One sample: the reading (n,) [rad] given the true angles now (n,) [rad]."""
         if not self._started:
             raise RuntimeError("call reset(q0) before measure()")
-        q = vector("q_true_now", q_true_now, self.n)
+        q = vector("q_true_now", q_true_now, self.n)  # a new array, the sensor's own
         p = self.params
         if p.response_model == "delay":
             if self._history:
-                self._history.append(q.copy())
-                clean = self._history.popleft()
+                self._history.append(q)
+                clean = self._history.popleft()  # no longer held: the caller's
             else:
                 clean = q
         else:
             self._filtered = self._filtered + p.lag_factor * (q - self._filtered)
             clean = self._filtered.copy()
         if p.noise_std == 0.0 and p.noise_mean == 0.0:
-            return clean.copy()
+            return clean
         return clean + self.rng.normal(p.noise_mean, p.noise_std, size=self.n)
