@@ -431,3 +431,36 @@ def test_a_step_samples_its_desired_point_once_for_reward_and_observation(
         np.testing.assert_array_equal(ts.observation["p_ref"], sample(traj, times[-1])[0])
         assert ts.observation["p_ref"] is not previous
     assert len(times) == steps + 1 == len(set(times))
+
+
+def test_the_plants_physics_is_dm_controls_with_its_named_indexing_built_on_first_use() -> None:
+    # dm_control builds named indexers for every field at each new Physics (~7 ms an
+    # episode); ArmPhysics makes them when first used, and is otherwise dm_control's
+    from dm_control import mujoco as dm_mujoco
+    from dm_control.rl.control import PhysicsError
+
+    from hydroarm.suite import ArmPhysics, build_environment
+
+    exp = taskfile.load(TASK)
+    env, _ = build_environment(exp.env)
+    ours = env.physics
+    theirs = dm_mujoco.Physics.from_model(ours.model)
+    assert ours._named is None  # noqa: SLF001 - nothing built yet
+    assert set(vars(ours)) - {"_addresses", "legacy_step"} == set(vars(theirs))  # the env sets
+    for name in ("_warnings", "_warnings_before", "_new_warnings"):
+        assert getattr(ours, name).shape == getattr(theirs, name).shape, name
+    ours.data.qpos[:] = theirs.data.qpos[:] = [0.3, -0.5, 1.1]
+    named = ours.named
+    assert ours.named is named  # built once
+    np.testing.assert_array_equal(
+        named.data.qpos[list(plant.JOINT_NAMES)], theirs.named.data.qpos[list(plant.JOINT_NAMES)]
+    )
+    np.testing.assert_array_equal(
+        named.model.body_mass[["link1", "link2"]], theirs.named.model.body_mass[["link1", "link2"]]
+    )
+    # a copy and a reload start lazy again; the warnings still raise per step
+    copied = ours.copy()
+    assert isinstance(copied, ArmPhysics) and copied._named is None  # noqa: SLF001
+    copied.data.qvel[:] = np.inf
+    with pytest.raises(PhysicsError):
+        copied.step()

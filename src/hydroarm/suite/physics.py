@@ -9,6 +9,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import engine, index, wrapper
+from dm_control.rl import control
 
 from hydroarm import plant
 
@@ -38,6 +40,44 @@ class ArmPhysics(dm_mujoco.Physics):
         return self
 
     _addresses: tuple[np.ndarray, np.ndarray, int, np.ndarray] | None = None
+    _named: engine.NamedIndexStructs | None = None
+
+    def _reload_from_data(self, data: wrapper.MjData) -> None:
+        """dm_control's ``Physics._reload_from_data``, with the named indexing made lazily.
+
+        dm_control builds named indexers for every field of the model and the data of
+        each new physics (about 7 ms: every episode builds one, and that is a twentieth
+        of the paper arm's episode); the arm's readouts use indices looked up once and
+        only some tasks (the vehicle's) index by name, so :attr:`named` builds them on
+        first use. The rest is dm_control's (unchanged since its 1.0.5; a test holds
+        the attributes it sets equal).
+        """
+        if not isinstance(data, wrapper.MjData):
+            raise TypeError(f"Expected wrapper.MjData. Got: {type(data)}.")
+        self._data = data
+        # dm_control's preallocated arrays for its check of MuJoCo's warnings per step
+        self._warnings = self.data.warning.number
+        self._warnings_before = np.empty_like(self._warnings)
+        self._new_warnings = np.empty(dtype=bool, shape=(len(self._warnings),))
+        with self._contexts_lock:
+            if self._contexts:
+                self._free_rendering_contexts()
+        try:
+            self.after_reset()
+        except control.PhysicsError as e:
+            engine.logging.warning(e)  # dm_control's logger (absl), as dm_control does
+        self._named = None
+
+    @property
+    def named(self) -> engine.NamedIndexStructs:
+        """dm_control's named indexing of the model and data, built on first use."""
+        if self._named is None:
+            axis_indexers = index.make_axis_indexers(self.model)
+            self._named = engine.NamedIndexStructs(
+                model=index.struct_indexer(self.model, "mjmodel", axis_indexers),
+                data=index.struct_indexer(self.data, "mjdata", axis_indexers),
+            )
+        return self._named
 
     def _index(self) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
         """(qpos addresses (n,), dof addresses (n,), tool site id, actuator ids (n,)).
