@@ -464,3 +464,67 @@ def test_the_plants_physics_is_dm_controls_with_its_named_indexing_built_on_firs
     copied.data.qvel[:] = np.inf
     with pytest.raises(PhysicsError):
         copied.step()
+
+
+def test_any_arms_episodes_share_one_compile_of_the_files_plant_and_controller_model(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # the Alpha-class arm compiled its plant and its controller's model (and that arm
+    # with a unit payload) every episode: now once per arm object, inputs and process,
+    # and copied; a perturbed plant (a new arm every episode) still compiles
+    from hydroarm.arms import with_payload
+    from hydroarm.suite import build_environment
+    from hydroarm.suite.tracking import arm_readouts
+
+    ideal = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
+    first, _ = build_environment(ideal.env)
+    policy = experiment.make_policy(ideal, controllers.MRC)
+    compiles = []
+    real = plant.build_arm_model
+
+    def counted(*args: object, **kwargs: object) -> mujoco.MjModel:
+        compiles.append(kwargs.get("mode"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plant, "build_arm_model", counted)
+    second, _ = build_environment(ideal.env)
+    again = experiment.make_policy(ideal, controllers.MRC)
+    assert compiles == []
+    assert first.physics.model.ptr is not second.physics.model.ptr
+    integrator = again.observer._model  # type: ignore[union-attr]
+    assert policy.observer._model._mj[0] is not integrator._mj[0]  # type: ignore[union-attr]
+    # each is the model a fresh compile gives, array for array
+    env, arm = ideal.env, ideal.env.arm_model()
+    fresh_plant = real(
+        arm,
+        env.water(),
+        mode=env.mode,
+        timestep=env.timestep,
+        edit_spec=(lambda spec: arm_readouts(spec, env),),
+    )
+    controller = integrator.model
+    fresh_controller = real(
+        with_payload(arm, 1.0),
+        controller.water,
+        mode="paper",
+        timestep=integrator.timestep,
+        integrator="RK4",
+        gravity=controller.gravity,
+        scene=False,
+    )
+    body = integrator._payload_body
+    fresh_controller.body_mass[body] = integrator._mj[0].body_mass[body]
+    fresh_controller.body_inertia[body] = integrator._mj[0].body_inertia[body]
+    for fresh, copied in (
+        (fresh_plant, second.physics.model.ptr),
+        (fresh_controller, integrator._mj[0]),
+    ):
+        for name in dir(fresh):
+            value = getattr(fresh, name)
+            if isinstance(value, np.ndarray):
+                np.testing.assert_array_equal(getattr(copied, name), value, err_msg=name)
+    disturbed = taskfile.load(TASK.parent / "alpha5" / "line_disturbed.toml")
+    compiles.clear()
+    build_environment(disturbed.env)
+    build_environment(disturbed.env)
+    assert compiles == ["mujoco", "mujoco"]  # its perturbed plant, each episode

@@ -193,18 +193,29 @@ class ModelIntegrator:
             return
         payload = model.payload
         if self._mj is None:
-            arm = model.arm if payload is not None else _with_unit_payload(model.arm)
-            if isinstance(arm, ArmModel):  # any arm: its robot file, no scene
-                mj_model = plant.build_arm_model(
-                    arm,
-                    model.water,
-                    mode="paper",
-                    timestep=self.timestep,
-                    integrator="RK4",
-                    gravity=model.gravity,
-                    scene=False,
-                )
+            if isinstance(model.arm, ArmModel):  # any arm: its robot file, no scene
+                base, water, gravity = model.arm, model.water, model.gravity
+                timestep = self.timestep
+
+                def build() -> mujoco.MjModel:
+                    arm = base if payload is not None else _with_unit_payload(base)
+                    return plant.build_arm_model(
+                        arm,
+                        water,
+                        mode="paper",
+                        timestep=timestep,
+                        integrator="RK4",
+                        gravity=gravity,
+                        scene=False,
+                    )
+
+                # an ArmModel is its own key (compared by identity; the file's arm is
+                # one object per process): the model of the same arm is compiled once
+                mj_model = plant.compiled(
+                    ("controller", base, payload is None, water, timestep, gravity), build
+                )  # fmt: skip
             else:
+                arm = model.arm if payload is not None else _with_unit_payload(model.arm)
                 water, timestep, gravity = model.water, self.timestep, model.gravity
                 mj_model = plant.compiled(
                     ("controller", arm, water, timestep, gravity),

@@ -230,7 +230,9 @@ def build_environment(
             arm, water, mode=config.mode, timestep=config.timestep, edit_spec=edits
         )
 
-    if config.is_paper_arm and not extra_spec_edits:  # the model is these inputs'
+    # the model is these inputs' (any arm's: its file's, unchanged, an object per file
+    # and process, whose readouts depend on it and the actuator alone)
+    if not extra_spec_edits and (config.is_paper_arm or arm is config.arm_model()):
         model = plant.compiled(
             ("plant", arm, water, config.mode, config.timestep, config.actuator), build
         )
