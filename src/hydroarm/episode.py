@@ -355,7 +355,8 @@ def run_episode(
 
 def check_plant(physics: object) -> None:
     """Raise :class:`Divergence` if the plant's state is non-finite or MuJoCo warned."""
-    data = physics.data.ptr  # type: ignore[attr-defined]  (MuJoCo's own: cheaper reads)
+    # MuJoCo's own data (cheaper reads than dm_control's wrapper; this runs every period)
+    data = physics.data.ptr  # type: ignore[attr-defined]
     if not all_finite(data.qpos, data.qvel):
         raise Divergence(float(data.time), "the plant's state became non-finite")
     counts = data.warning.number.tolist()
