@@ -130,7 +130,8 @@ def vector(
     if arr.shape != (size,):
         scalar = "be a scalar or " if broadcast else ""
         raise fail(f"{name} must {scalar}have shape ({size},), got {arr.shape}")
-    if not all_finite(arr):
+    # all_finite, its small case inline (this runs on every state handed between layers)
+    if not (all(map(math.isfinite, arr.tolist())) if size <= 64 else all_finite(arr)):
         raise (error or NonFiniteError)(f"{name} must be finite, got {arr.tolist()}")
     if above is not None and not (arr > above).all():
         raise fail(f"{name} entries must be > {above:g}, got {arr.tolist()}")

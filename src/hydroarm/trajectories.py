@@ -788,6 +788,9 @@ class ArmReference(JointReference):
             ],
             axis=1,
         )  # (m, 6, n)
+        # the breaks as floats for the per-sample search (bisect on a numpy array reads
+        # each element it compares as a numpy scalar: costlier than the rest)
+        self._break_list = self._breaks.tolist()
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d [rad], q̇_d [rad/s], q̈_d [rad/s²]) at time t [s], each (n,).
@@ -798,8 +801,9 @@ class ArmReference(JointReference):
         if t <= 0.0 or t >= self.traj.duration:
             q = self.knots[0] if t <= 0.0 else self.knots[-1]
             return q.copy(), np.zeros(self.arm.n), np.zeros(self.arm.n)
-        i = min(max(bisect.bisect_right(self._breaks, t) - 1, 0), len(self._breaks) - 1)
-        h = t - float(self._breaks[i])
+        breaks = self._break_list
+        i = min(max(bisect.bisect_right(breaks, t) - 1, 0), len(breaks) - 1)
+        h = t - breaks[i]
         h2 = h * h
         powers = np.array(
             [
