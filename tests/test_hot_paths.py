@@ -528,3 +528,42 @@ def test_any_arms_episodes_share_one_compile_of_the_files_plant_and_controller_m
     build_environment(disturbed.env)
     build_environment(disturbed.env)
     assert compiles == ["mujoco", "mujoco"]  # its perturbed plant, each episode
+
+
+def test_the_look_ahead_is_the_straightforward_computation() -> None:
+    # MRCController._law_ahead keeps the numbers of the gains and the drive once (per
+    # drive and invert_lag) and its diagonal product as a scaling: the same torque as
+    # the formula evaluated in full every period
+    exp = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
+    policy = experiment.make_policy(exp, controllers.MRC)
+    episode.run_episode(dataclasses.replace(exp.env, duration=0.3), policy)
+    pred = policy.predictor
+    assert pred is not None
+    rng = np.random.default_rng(9)
+
+    def straightforward(tau_now: np.ndarray, M: np.ndarray, refs: np.ndarray) -> np.ndarray:
+        q_ref, qd_ref, qdd_ref = refs
+        drive, T, limit = pred.drive, policy.period, policy.torque_limit
+        c0 = policy._command(tau_now)
+        q1, qd1, _ = pred.predict_ahead(np.clip(c0, -limit, limit))
+        M1, bias1 = pred.mass_matrix_and_bias(q1, qd1)
+        q_ref1 = q_ref + T * qd_ref + 0.5 * T * T * qdd_ref
+        tau0 = policy._law(M1, bias1, q1, qd1, q_ref1, qd_ref + T * qdd_ref, qdd_ref)
+        s_q, s_v = pred.command_sensitivity
+        v = np.diag(policy._KP * s_q + policy._KD * s_v)
+        G = -M @ v @ np.linalg.inv(M) * drive.gain
+        alpha = drive.alpha if policy.invert_lag else 0.0
+        scale = drive.gain * (1.0 - alpha)
+        rhs = tau0 - G @ c0 - alpha * pred.joint_torque
+        c = np.linalg.solve(scale * np.eye(policy.n) - G, rhs)
+        return scale * c + alpha * pred.joint_torque
+
+    q_hat, qd_hat = pred.estimate
+    M, _ = pred.mass_matrix_and_bias(q_hat, qd_hat)
+    for invert in (True, False, True):
+        policy.invert_lag = invert
+        for _ in range(10):
+            tau_now = rng.normal(0.0, 2.0, policy.n)
+            refs = q_hat + rng.normal(0.0, 0.01, (3, policy.n))
+            got = policy._law_ahead(tau_now, M, *refs)
+            assert np.array_equal(got, straightforward(tau_now, M, refs))

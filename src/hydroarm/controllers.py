@@ -323,8 +323,9 @@ class ObserverController:
         if self.payload is None:
             return M, bias
         assert pred is not None
-        qdd_hat = np.linalg.solve(M, pred.joint_torque + pred.disturbance - bias)
-        delta, shift = self.payload.update(q_hat, qd_hat, qdd_hat, pred.disturbance)
+        disturbance = pred.disturbance
+        qdd_hat = np.linalg.solve(M, pred.joint_torque + disturbance - bias)
+        delta, shift = self.payload.update(q_hat, qd_hat, qdd_hat, disturbance)
         if delta == 0.0:
             return M, bias
         pred.shift_disturbance(shift)
@@ -407,7 +408,8 @@ class MRCController(ObserverController):
         self.gains = gains
         self._KP = sized("[controller.mrc] K_P", gains.K_P, self.n)
         self._KD = sized("[controller.mrc] K_D", gains.K_D, self.n)
-        self._eye = np.eye(self.n)
+        self._ahead: tuple[DriveModel, bool, tuple[np.ndarray, float, float, np.ndarray]] | None
+        self._ahead = None
 
     def reset(self, obs: Mapping[str, Any]) -> None:
         """Start at the first sample: the observer takes the measured position at rest."""
@@ -467,17 +469,35 @@ class MRCController(ObserverController):
         q_ref1 = q_ref + T * qd_ref + 0.5 * T * T * qdd_ref
         qd_ref1 = qd_ref + T * qdd_ref
         tau0 = self._law(M1, bias1, q1, qd1, q_ref1, qd_ref1, qdd_ref)
-        s_q, s_v = pred.command_sensitivity
+        v, alpha, scale, scaled_eye = self._ahead_constants(pred)
         # −M diag(v) M⁻¹ k, the diagonal product as the column scaling it is
-        G = (-M * (self._KP * s_q + self._KD * s_v)) @ np.linalg.inv(M) * drive.gain
+        G = (-M * v) @ np.linalg.inv(M) * drive.gain
         # c = inverse(τ), τ = τ0 + G(c − c0), with inverse(τ) = (τ − α τ̂_a)/scale
         # (or τ/k without inversion): solve for c, return its τ
+        lagged = alpha * pred.joint_torque
+        rhs = tau0 - G @ c0 - lagged
+        c = np.linalg.solve(scaled_eye - G, rhs)
+        return scale * c + lagged
+
+    def _ahead_constants(
+        self, pred: PredictorObserver
+    ) -> tuple[np.ndarray, float, float, np.ndarray]:
+        """The look-ahead's numbers that depend on the gains and the drive alone.
+
+        (K_P s_q + K_D s_v, α, scale = k(1 − α), scale·I), computed once per drive and
+        ``invert_lag`` (they were computed every period: the same operations, so the
+        same numbers).
+        """
+        drive = pred.drive
+        cached = self._ahead
+        if cached is not None and cached[0] is drive and cached[1] == self.invert_lag:
+            return cached[2]
+        s_q, s_v = pred.command_sensitivity
         alpha = drive.alpha if self.invert_lag else 0.0
         scale = drive.gain * (1.0 - alpha)
-        tau_a = pred.joint_torque
-        rhs = tau0 - G @ c0 - alpha * tau_a
-        c = np.linalg.solve(scale * self._eye - G, rhs)
-        return scale * c + alpha * tau_a
+        numbers = (self._KP * s_q + self._KD * s_v, alpha, scale, scale * np.eye(self.n))
+        self._ahead = (drive, self.invert_lag, numbers)
+        return numbers
 
 
 class PIDController(ObserverController):
