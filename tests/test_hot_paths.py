@@ -282,3 +282,288 @@ def test_any_arms_reference_is_its_quintic_spline_with_the_derivatives() -> None
     q, qd, qdd = ref.sample(traj.duration + 1.0)
     np.testing.assert_array_equal(q, ref.knots[-1])
     assert not qd.any() and not qdd.any()
+
+
+# --- issue 17, second round (speed): the Alpha-class arm's 100 Hz period -------------
+
+
+def test_drive_lag_over_substeps_on_floats_is_numpys_arithmetic() -> None:
+    # DriveModel.advance_steps runs twice per period over every substep of the
+    # observer's model on Python floats: the same roundings as numpy's loop on arrays
+    from hydroarm.drive import DriveModel
+
+    rng = np.random.default_rng(17)
+    for lag, steps in ((0.02, 5), (0.3, 1), (1e-4, 7), (0.0, 5)):
+        drive = DriveModel(lag=lag, gain=0.87, limit=10.0, period=0.01)
+        for _ in range(200):
+            tau_a, command = rng.normal(0.0, 5.0, (2, 4))
+            dt = 0.01 / steps
+            target, means, tau = drive.gain * command, [], tau_a
+            for _ in range(steps):  # the straightforward loop on arrays
+                if lag == 0.0:
+                    means.append(target)
+                    tau = target
+                    continue
+                decay = np.exp(-dt / lag)
+                gap = tau - target
+                means.append(target + gap * (lag / dt) * (1.0 - decay))
+                tau = target + gap * decay
+            got_means, got_end = drive.advance_steps(tau_a, command, dt, steps)
+            assert got_means.shape == (steps, 4)
+            assert np.array_equal(got_means, np.array(means))
+            assert np.array_equal(got_end, tau)
+            mean, end = drive.advance(tau_a, command, dt)
+            assert np.array_equal(mean, got_means[0]) or steps > 1
+
+
+def test_clip_and_all_finite_are_numpys() -> None:
+    from hydroarm._checks import all_finite, clip
+
+    rng = np.random.default_rng(4)
+    x = rng.normal(0.0, 3.0, (3000, 4))
+    x[::7, 1], x[::11, 2], x[::13, 0], x[::17, 3] = np.nan, 0.0, -0.0, np.inf
+    lo, hi = -rng.uniform(0.1, 2.0, 4), rng.uniform(0.1, 2.0, 4)
+    for a, b in ((lo, hi), (hi, lo), (lo, lo), (-1.0, 1.0), (-np.inf, np.inf)):
+        for row in x:
+            expected = np.clip(row, a, b)
+            got = clip(row, a, b)
+            same = np.isnan(expected) == np.isnan(got)
+            assert same.all()
+            assert np.array_equal(np.signbit(got), np.signbit(expected)) or np.isnan(got).any()
+            assert np.array_equal(np.nan_to_num(got), np.nan_to_num(expected))
+    big = rng.normal(size=100)
+    for arrays in ((x[0], x[1]), (x[1],), (x[3], big), (big, x[7]), (x[2], x[4], x[5])):
+        assert all_finite(*arrays) == bool(np.isfinite(np.concatenate(arrays)).all())
+    assert all_finite()
+
+
+def test_law_ahead_gain_is_the_diagonal_product() -> None:
+    # the look-ahead's G = −M diag(v) M⁻¹ k, with the diagonal product as a column
+    # scaling: the same numbers as the matrix product
+    rng = np.random.default_rng(8)
+    for n in (3, 4, 6):
+        for _ in range(300):
+            a = rng.normal(size=(n, n))
+            M = a @ a.T + n * np.eye(n)
+            v, k = rng.uniform(1e-4, 50.0, n), rng.uniform(0.5, 1.0)
+            straightforward = -M @ np.diag(v) @ np.linalg.inv(M) * k
+            assert np.array_equal((-M * v) @ np.linalg.inv(M) * k, straightforward)
+
+
+def test_jacobian_and_its_derivative_from_one_pass_are_the_two_calls() -> None:
+    # the payload regressor takes both from one kinematics pass of any arm
+    from hydroarm import arms
+    from hydroarm.adaptation import payload_regressor
+    from hydroarm.arms import kinematics as arm_kinematics
+
+    rng = np.random.default_rng(6)
+    for arm in (arms.load("alpha5"), arms.load("generic6"), arms.load("alpha5")):
+        for _ in range(20):
+            q, qd, qdd = rng.uniform(-1, 1, (3, arm.n))
+            J, Jd = arm_kinematics.jacobian_and_dot(arm, q, qd)
+            np.testing.assert_array_equal(J, arm_kinematics.jacobian(arm, q))
+            np.testing.assert_array_equal(Jd, arm_kinematics.jacobian_dot(arm, q, qd))
+            accel = J @ qdd + Jd @ qd
+            accel[2] += 9.81
+            np.testing.assert_array_equal(
+                payload_regressor(arm, q, qd, qdd, gravity=9.81), J.T @ accel
+            )
+
+
+def test_the_observers_model_steps_are_a_plain_mj_step_loop() -> None:
+    # ModelIntegrator.steps reuses its data's array views: the states of a copy of its
+    # data (the solver's warm start is history) stepped the straightforward way, and a
+    # divergence still detected
+    import copy
+
+    from hydroarm._checks import NonFiniteError
+
+    exp = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
+    policy = experiment.make_policy(exp, controllers.MRC)
+    integrator = policy.observer._model  # type: ignore[union-attr]
+    m = integrator._mj[0]
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        q, qd = rng.uniform(-1, 1, (2, m.nq))
+        taus = rng.normal(0.0, 2.0, (5, m.nv))
+        d = copy.copy(integrator._mj[1])
+        d.qpos[:], d.qvel[:] = q, qd
+        for tau in taus:
+            d.qfrc_applied[:] = tau
+            mujoco.mj_step(m, d)
+        got_q, got_qd = integrator.steps(q, qd, taus)
+        np.testing.assert_array_equal(got_q, d.qpos)
+        np.testing.assert_array_equal(got_qd, d.qvel)
+        e = copy.copy(integrator._mj[2])
+        M, bias = integrator.mass_matrix_and_bias(q, qd)
+        e.qpos[:], e.qvel[:] = q, qd
+        mujoco.mj_forward(m, e)
+        np.testing.assert_array_equal(M, plant.joint_inertia(m, e))
+        np.testing.assert_array_equal(bias, e.qfrc_bias - e.qfrc_passive)
+    with pytest.raises(NonFiniteError, match="controller's model diverged"):
+        integrator.steps(np.zeros(m.nq), np.full(m.nv, 1e300), [np.zeros(m.nv)])
+
+
+def test_a_step_samples_its_desired_point_once_for_reward_and_observation(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from hydroarm.suite import build_environment
+
+    exp = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
+    env, task = build_environment(exp.env)
+    traj = task.reference.traj
+    times = []
+    sample = type(traj).sample
+
+    def counted(self: object, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        times.append(t)
+        return sample(self, t)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(type(traj), "sample", counted)
+    ts = env.reset()
+    steps = 30
+    for _ in range(steps):
+        previous = ts.observation["p_ref"]
+        ts = env.step(np.zeros(exp.env.n))
+        p = env.physics.tool_position()
+        # the reward is −‖p_ref − p‖ with numpy's norm, the observation's p_ref the same
+        assert ts.reward == -float(np.linalg.norm(sample(traj, times[-1])[0] - p))
+        np.testing.assert_array_equal(ts.observation["p_ref"], sample(traj, times[-1])[0])
+        assert ts.observation["p_ref"] is not previous
+    assert len(times) == steps + 1 == len(set(times))
+
+
+def test_the_plants_physics_is_dm_controls_with_its_named_indexing_built_on_first_use() -> None:
+    # dm_control builds named indexers for every field at each new Physics (~7 ms an
+    # episode); ArmPhysics makes them when first used, and is otherwise dm_control's
+    from dm_control import mujoco as dm_mujoco
+    from dm_control.rl.control import PhysicsError
+
+    from hydroarm.suite import ArmPhysics, build_environment
+
+    exp = taskfile.load(TASK)
+    env, _ = build_environment(exp.env)
+    ours = env.physics
+    theirs = dm_mujoco.Physics.from_model(ours.model)
+    assert ours._named is None  # noqa: SLF001 - nothing built yet
+    assert set(vars(ours)) - {"_addresses", "legacy_step"} == set(vars(theirs))  # the env sets
+    for name in ("_warnings", "_warnings_before", "_new_warnings"):
+        assert getattr(ours, name).shape == getattr(theirs, name).shape, name
+    ours.data.qpos[:] = theirs.data.qpos[:] = [0.3, -0.5, 1.1]
+    named = ours.named
+    assert ours.named is named  # built once
+    np.testing.assert_array_equal(
+        named.data.qpos[list(plant.JOINT_NAMES)], theirs.named.data.qpos[list(plant.JOINT_NAMES)]
+    )
+    np.testing.assert_array_equal(
+        named.model.body_mass[["link1", "link2"]], theirs.named.model.body_mass[["link1", "link2"]]
+    )
+    # a copy and a reload start lazy again; the warnings still raise per step
+    copied = ours.copy()
+    assert isinstance(copied, ArmPhysics) and copied._named is None  # noqa: SLF001
+    copied.data.qvel[:] = np.inf
+    with pytest.raises(PhysicsError):
+        copied.step()
+
+
+def test_any_arms_episodes_share_one_compile_of_the_files_plant_and_controller_model(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # the Alpha-class arm compiled its plant and its controller's model (and that arm
+    # with a unit payload) every episode: now once per arm object, inputs and process,
+    # and copied; a perturbed plant (a new arm every episode) still compiles
+    from hydroarm.arms import with_payload
+    from hydroarm.suite import build_environment
+    from hydroarm.suite.tracking import arm_readouts
+
+    ideal = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
+    first, _ = build_environment(ideal.env)
+    policy = experiment.make_policy(ideal, controllers.MRC)
+    compiles = []
+    real = plant.build_arm_model
+
+    def counted(*args: object, **kwargs: object) -> mujoco.MjModel:
+        compiles.append(kwargs.get("mode"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plant, "build_arm_model", counted)
+    second, _ = build_environment(ideal.env)
+    again = experiment.make_policy(ideal, controllers.MRC)
+    assert compiles == []
+    assert first.physics.model.ptr is not second.physics.model.ptr
+    integrator = again.observer._model  # type: ignore[union-attr]
+    assert policy.observer._model._mj[0] is not integrator._mj[0]  # type: ignore[union-attr]
+    # each is the model a fresh compile gives, array for array
+    env, arm = ideal.env, ideal.env.arm_model()
+    fresh_plant = real(
+        arm,
+        env.water(),
+        mode=env.mode,
+        timestep=env.timestep,
+        edit_spec=(lambda spec: arm_readouts(spec, env),),
+    )
+    controller = integrator.model
+    fresh_controller = real(
+        with_payload(arm, 1.0),
+        controller.water,
+        mode="paper",
+        timestep=integrator.timestep,
+        integrator="RK4",
+        gravity=controller.gravity,
+        scene=False,
+    )
+    body = integrator._payload_body
+    fresh_controller.body_mass[body] = integrator._mj[0].body_mass[body]
+    fresh_controller.body_inertia[body] = integrator._mj[0].body_inertia[body]
+    for fresh, copied in (
+        (fresh_plant, second.physics.model.ptr),
+        (fresh_controller, integrator._mj[0]),
+    ):
+        for name in dir(fresh):
+            value = getattr(fresh, name)
+            if isinstance(value, np.ndarray):
+                np.testing.assert_array_equal(getattr(copied, name), value, err_msg=name)
+    disturbed = taskfile.load(TASK.parent / "alpha5" / "line_disturbed.toml")
+    compiles.clear()
+    build_environment(disturbed.env)
+    build_environment(disturbed.env)
+    assert compiles == ["mujoco", "mujoco"]  # its perturbed plant, each episode
+
+
+def test_the_look_ahead_is_the_straightforward_computation() -> None:
+    # MRCController._law_ahead keeps the numbers of the gains and the drive once (per
+    # drive and invert_lag) and its diagonal product as a scaling: the same torque as
+    # the formula evaluated in full every period
+    exp = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
+    policy = experiment.make_policy(exp, controllers.MRC)
+    episode.run_episode(dataclasses.replace(exp.env, duration=0.3), policy)
+    pred = policy.predictor
+    assert pred is not None
+    rng = np.random.default_rng(9)
+
+    def straightforward(tau_now: np.ndarray, M: np.ndarray, refs: np.ndarray) -> np.ndarray:
+        q_ref, qd_ref, qdd_ref = refs
+        drive, T, limit = pred.drive, policy.period, policy.torque_limit
+        c0 = policy._command(tau_now)
+        q1, qd1, _ = pred.predict_ahead(np.clip(c0, -limit, limit))
+        M1, bias1 = pred.mass_matrix_and_bias(q1, qd1)
+        q_ref1 = q_ref + T * qd_ref + 0.5 * T * T * qdd_ref
+        tau0 = policy._law(M1, bias1, q1, qd1, q_ref1, qd_ref + T * qdd_ref, qdd_ref)
+        s_q, s_v = pred.command_sensitivity
+        v = np.diag(policy._KP * s_q + policy._KD * s_v)
+        G = -M @ v @ np.linalg.inv(M) * drive.gain
+        alpha = drive.alpha if policy.invert_lag else 0.0
+        scale = drive.gain * (1.0 - alpha)
+        rhs = tau0 - G @ c0 - alpha * pred.joint_torque
+        c = np.linalg.solve(scale * np.eye(policy.n) - G, rhs)
+        return scale * c + alpha * pred.joint_torque
+
+    q_hat, qd_hat = pred.estimate
+    M, _ = pred.mass_matrix_and_bias(q_hat, qd_hat)
+    for invert in (True, False, True):
+        policy.invert_lag = invert
+        for _ in range(10):
+            tau_now = rng.normal(0.0, 2.0, policy.n)
+            refs = q_hat + rng.normal(0.0, 0.01, (3, policy.n))
+            got = policy._law_ahead(tau_now, M, *refs)
+            assert np.array_equal(got, straightforward(tau_now, M, refs))

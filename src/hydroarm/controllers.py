@@ -49,7 +49,7 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol
 import numpy as np
 
 from hydroarm import trajectories
-from hydroarm._checks import vector
+from hydroarm._checks import clip, vector
 from hydroarm.adaptation import PayloadAdaptation, PayloadEstimator
 from hydroarm.arms.dynamics import ArmDynamics
 from hydroarm.drive import CommandFilter, DriveModel
@@ -323,8 +323,9 @@ class ObserverController:
         if self.payload is None:
             return M, bias
         assert pred is not None
-        qdd_hat = np.linalg.solve(M, pred.joint_torque + pred.disturbance - bias)
-        delta, shift = self.payload.update(q_hat, qd_hat, qdd_hat, pred.disturbance)
+        disturbance = pred.disturbance
+        qdd_hat = np.linalg.solve(M, pred.joint_torque + disturbance - bias)
+        delta, shift = self.payload.update(q_hat, qd_hat, qdd_hat, disturbance)
         if delta == 0.0:
             return M, bias
         pred.shift_disturbance(shift)
@@ -337,9 +338,9 @@ class ObserverController:
             drive = self.predictor.drive
             raw = self._command(tau)
             # the drive's limit is the driver's (ActuatorParams.command_limit)
-            limit = np.minimum(limit, drive.limit)
+            limit = np.minimum(limit, drive.limits)
             self._saturated = np.abs(raw) > limit
-            command = np.clip(raw, -limit, limit)
+            command = clip(raw, -limit, limit)
             if self.command_filter is not None:
                 command = self.command_filter(command)
             self.predictor.predict(command)
@@ -349,10 +350,10 @@ class ObserverController:
             # model (the reference) runs on τ_RC alone
             total = tau - self.observer.correction  # type: ignore[union-attr]
             self._saturated = np.abs(total) > limit
-            self.observer.predict(np.clip(tau, -limit, limit))
-            return np.clip(total, -limit, limit)
+            self.observer.predict(clip(tau, -limit, limit))
+            return clip(total, -limit, limit)
         self._saturated = np.abs(tau) > limit
-        tau = np.clip(tau, -limit, limit)
+        tau = clip(tau, -limit, limit)
         self.observer.predict(tau)
         return tau
 
@@ -407,6 +408,8 @@ class MRCController(ObserverController):
         self.gains = gains
         self._KP = sized("[controller.mrc] K_P", gains.K_P, self.n)
         self._KD = sized("[controller.mrc] K_D", gains.K_D, self.n)
+        self._ahead: tuple[DriveModel, bool, tuple[np.ndarray, float, float, np.ndarray]] | None
+        self._ahead = None
 
     def reset(self, obs: Mapping[str, Any]) -> None:
         """Start at the first sample: the observer takes the measured position at rest."""
@@ -461,20 +464,40 @@ class MRCController(ObserverController):
         assert pred is not None
         drive, T = pred.drive, self.period
         c0 = self._command(tau_now)
-        q1, qd1, _ = pred.predict_ahead(np.clip(c0, -self.torque_limit, self.torque_limit))
+        q1, qd1, _ = pred.predict_ahead(clip(c0, -self.torque_limit, self.torque_limit))
         M1, bias1 = pred.mass_matrix_and_bias(q1, qd1)
         q_ref1 = q_ref + T * qd_ref + 0.5 * T * T * qdd_ref
         qd_ref1 = qd_ref + T * qdd_ref
         tau0 = self._law(M1, bias1, q1, qd1, q_ref1, qd_ref1, qdd_ref)
-        s_q, s_v = pred.command_sensitivity
-        G = -M @ np.diag(self._KP * s_q + self._KD * s_v) @ np.linalg.inv(M) * drive.gain
+        v, alpha, scale, scaled_eye = self._ahead_constants(pred)
+        # −M diag(v) M⁻¹ k, the diagonal product as the column scaling it is
+        G = (-M * v) @ np.linalg.inv(M) * drive.gain
         # c = inverse(τ), τ = τ0 + G(c − c0), with inverse(τ) = (τ − α τ̂_a)/scale
         # (or τ/k without inversion): solve for c, return its τ
+        lagged = alpha * pred.joint_torque
+        rhs = tau0 - G @ c0 - lagged
+        c = np.linalg.solve(scaled_eye - G, rhs)
+        return scale * c + lagged
+
+    def _ahead_constants(
+        self, pred: PredictorObserver
+    ) -> tuple[np.ndarray, float, float, np.ndarray]:
+        """The look-ahead's numbers that depend on the gains and the drive alone.
+
+        (K_P s_q + K_D s_v, α, scale = k(1 − α), scale·I), computed once per drive and
+        ``invert_lag`` (they were computed every period: the same operations, so the
+        same numbers).
+        """
+        drive = pred.drive
+        cached = self._ahead
+        if cached is not None and cached[0] is drive and cached[1] == self.invert_lag:
+            return cached[2]
+        s_q, s_v = pred.command_sensitivity
         alpha = drive.alpha if self.invert_lag else 0.0
         scale = drive.gain * (1.0 - alpha)
-        rhs = tau0 - G @ c0 - alpha * pred.joint_torque
-        c = np.linalg.solve(scale * np.eye(self.n) - G, rhs)
-        return scale * c + alpha * pred.joint_torque
+        numbers = (self._KP * s_q + self._KD * s_v, alpha, scale, scale * np.eye(self.n))
+        self._ahead = (drive, self.invert_lag, numbers)
+        return numbers
 
 
 class PIDController(ObserverController):

@@ -144,14 +144,17 @@ _UNSTABLE = (
 )
 
 
-_UNSTABLE_INDEX = tuple(int(w) for w in _UNSTABLE)
+_BADQPOS, _BADQVEL, _BADQACC = (int(w) for w in _UNSTABLE)
 
 
-def _instability_warnings(data: mujoco.MjData) -> int:
-    """How many times MuJoCo found this data's state unstable (and reset it)."""
-    # one read of the counters (this runs twice per model step of the observer)
-    number = data.warning.number
-    return int(sum(number[i] for i in _UNSTABLE_INDEX))
+def _instability_warnings(number: np.ndarray) -> int:
+    """How many times MuJoCo found a data's state unstable (and reset it).
+
+    Args:
+        number: the data's warning counters, ``data.warning.number``.
+    """
+    counts = number.tolist()  # one read of the counters (twice per model prediction)
+    return counts[_BADQPOS] + counts[_BADQVEL] + counts[_BADQACC]
 
 
 class ModelIntegrator:
@@ -190,18 +193,29 @@ class ModelIntegrator:
             return
         payload = model.payload
         if self._mj is None:
-            arm = model.arm if payload is not None else _with_unit_payload(model.arm)
-            if isinstance(arm, ArmModel):  # any arm: its robot file, no scene
-                mj_model = plant.build_arm_model(
-                    arm,
-                    model.water,
-                    mode="paper",
-                    timestep=self.timestep,
-                    integrator="RK4",
-                    gravity=model.gravity,
-                    scene=False,
-                )
+            if isinstance(model.arm, ArmModel):  # any arm: its robot file, no scene
+                base, water, gravity = model.arm, model.water, model.gravity
+                timestep = self.timestep
+
+                def build() -> mujoco.MjModel:
+                    arm = base if payload is not None else _with_unit_payload(base)
+                    return plant.build_arm_model(
+                        arm,
+                        water,
+                        mode="paper",
+                        timestep=timestep,
+                        integrator="RK4",
+                        gravity=gravity,
+                        scene=False,
+                    )
+
+                # an ArmModel is its own key (compared by identity; the file's arm is
+                # one object per process): the model of the same arm is compiled once
+                mj_model = plant.compiled(
+                    ("controller", base, payload is None, water, timestep, gravity), build
+                )  # fmt: skip
             else:
+                arm = model.arm if payload is not None else _with_unit_payload(model.arm)
                 water, timestep, gravity = model.water, self.timestep, model.gravity
                 mj_model = plant.compiled(
                     ("controller", arm, water, timestep, gravity),
@@ -211,6 +225,9 @@ class ModelIntegrator:
                     ),
                 )  # fmt: skip
             self._mj = (mj_model, mujoco.MjData(mj_model), mujoco.MjData(mj_model))
+            d, e = self._mj[1], self._mj[2]
+            self._views = (d.qpos, d.qvel, d.qfrc_applied, d.warning.number)
+            self._terms_views = (e.qpos, e.qvel, e.qfrc_bias, e.qfrc_passive)
             self._payload_body = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, "payload")
         m = self._mj[0]
         m.body_mass[self._payload_body] = 0.0 if payload is None else payload.mass
@@ -237,29 +254,37 @@ class ModelIntegrator:
                 q, qd = self.model.step_rk4(q, qd, tau, self.timestep)
             return q, qd
         m, d, _ = self._mj
-        d.qpos[:], d.qvel[:] = q, qd
-        bad = _instability_warnings(d)
+        # the data's arrays, looked up once (each attribute read makes a new view)
+        qpos, qvel, applied, warnings = self._views
+        qpos[:], qvel[:] = q, qd
+        bad = _instability_warnings(warnings)
+        step = mujoco.mj_step
         for tau in taus:
-            d.qfrc_applied[:] = tau
-            mujoco.mj_step(m, d)
+            applied[:] = tau
+            step(m, d)
         # MuJoCo resets a step whose state or acceleration is not finite (and warns):
         # the model has diverged, which must end the episode, not restart it quietly
-        if _instability_warnings(d) != bad or not (all_finite(d.qpos) and all_finite(d.qvel)):
+        if _instability_warnings(warnings) != bad or not all_finite(qpos, qvel):
             raise NonFiniteError(
                 "the controller's model diverged (MuJoCo found its state unstable; "
                 f"largest |q̇| {float(np.max(np.abs(qd))):.3g} rad/s at the start, "
                 f"|τ| {float(np.max(np.abs(taus))):.3g} N·m)"
             )
-        return d.qpos.copy(), d.qvel.copy()
+        return qpos.copy(), qvel.copy()
 
     def mass_matrix_and_bias(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """M(q) (n, n) [kg·m²] and b(q, q̇) (n,) [N·m]; tests hold the backends equal."""
         if self._mj is None:
             return self.model.mass_matrix_and_bias(q, qd)
         m, _, d = self._mj
-        d.qpos[:], d.qvel[:] = q, qd
-        mujoco.mj_forward(m, d)
-        return plant.joint_inertia(m, d), d.qfrc_bias - d.qfrc_passive
+        qpos, qvel, bias, passive = self._terms_views
+        qpos[:], qvel[:] = q, qd
+        # the stages of mj_forward that make M (with the added mass, from the passive
+        # callback) and b: its actuation, acceleration, constraint forces and sensors
+        # would be thrown away (the same M and b, tested)
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        return plant.joint_inertia(m, d), bias - passive
 
 
 class PDObserver:
@@ -714,6 +739,7 @@ class PredictorObserver:
         self._lq = sized("observer l_q", gains.l_q, self.n)
         self._lv = sized("observer l_v", gains.l_v, self.n)
         self._la = sized("observer l_a", gains.l_a, self.n)
+        self._estimates_disturbance = bool(np.any(self._la))
         self._model = ModelIntegrator(
             model, timestep=self.period / self.substeps, integrator=integrator
         )
@@ -777,7 +803,7 @@ class PredictorObserver:
             # the base is at the instant the reading refers to
             err = q_meas - q
             self._err = err
-            if np.any(self._la):
+            if self._estimates_disturbance:
                 M, _ = self.mass_matrix_and_bias(q, qd)
                 self._d = self._d + M @ (self._la * err)
             q = q + self._lq * err
@@ -850,7 +876,7 @@ class PredictorObserver:
         q, qd, tau_a = state
         dt = self.period / self.substeps
         means, tau_a = self.drive.advance_steps(tau_a, command, dt, self.substeps)
-        taus = [mean + self._d for mean in means]
+        taus = means + self._d  # (substeps, n)
         if isinstance(self._model, ModelIntegrator):  # the substeps in one native loop
             q, qd = self._model.steps(q, qd, taus)
         else:
