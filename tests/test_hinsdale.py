@@ -468,3 +468,21 @@ def test_validate_trim_reads_the_shipped_trimmed_table(tmp_path: Path) -> None:
                      "--quiet"]) == 0  # fmt: skip
     used = json.loads((out / "validation.json").read_text())["settings"]["parameters"]
     assert used == dataclasses.asdict(config.attitude_set_only(params))
+
+
+def test_the_trim_section_reports_each_trials_replays() -> None:
+    from hydroarm.hinsdale import report
+    from hydroarm.reports import hinsdale as page
+
+    codes = ["012-3"]
+    trim_params = config.attitude_set_only(config.read_params(config.trimmed_path()))
+    default = report.validate(SHIPPED, codes, config.Params())
+    trimmed = report.validate(SHIPPED, codes, trim_params)
+    text = page.trim_text(default, trimmed, trimmed, trim_params, {}, "the fit")
+    r = trimmed[0]
+    row = next(line for line in text.splitlines() if line.startswith("| 012-3 |"))
+    assert f"{report.fmt(r.metrics['pitch_rmse_deg'])} |" in row
+    assert f"{r.replay.trim[0]:+.3f}, {r.replay.trim[1]:+.3f}" in row
+    # 012-3's trimmed replay beats hold in roll and pitch: the section says so
+    assert r.metrics["pitch_rmse_deg"] < r.baselines["hold"]["pitch_rmse_deg"]
+    assert "beats `hold` in roll and pitch on every test trial" in text

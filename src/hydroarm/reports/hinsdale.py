@@ -121,6 +121,8 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
     """
     test, train = data.TEST, data.TRAINING
     pub_test = _medians(published, test)
+    worst = [float(np.degrees(np.nanmax(r.replay.joint_rmse))) for r in published]
+    track = (max(worst), median(worst))
     lines = [
         "# The Alpha-class arm on a BlueROV2 Heavy against the Hinsdale 2023 pool trials",
         "",
@@ -150,7 +152,8 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
         f"critically damped PD of {model.SERVO_OMEGA:g} rad/s on each joint's effective "
         "inertia, the recorded velocity and acceleration fed forward, and the loads the "
         "joints carry, gravity, buoyancy and the water's forces, as MuJoCo computes them: "
-        "the joints within about 0.1° RMS of the record, where a PD alone sags 1–2° RMS "
+        f"each joint within {track[0]:.2f}° RMS of the record on every trial, median "
+        f"{track[1]:.2f}° over the trials' worst joints, where a PD alone sags 1–2° RMS "
         "under the arm's weight in water), so the arm's dynamics and hydrodynamics act on "
         "the vehicle; the "
         "vehicle is free, thrusters off. Simulated roll and pitch (Z-Y-X Euler angles, "
