@@ -208,7 +208,8 @@ def servo_torque(
     buoyancy, Coriolis and the water's forces — as MuJoCo last computed them in ``d``
     (the latest step's, or ``mj_forward``'s before the first). Without the loads a
     PD of this stiffness sags under the arm's own weight in water: 1–2° RMS at the
-    shoulder and elbow on the shipped trials (up to 3.8°); with them about 0.1°.
+    shoulder and elbow on the shipped trials (up to 3.8°); with them each joint stays
+    within 0.26° RMS on every trial (docs/validation.md).
     The real arm's joint controllers hold the recorded angles; the replay follows them.
     """
     kp, kd = gains
