@@ -613,6 +613,12 @@ def hold_mechanism(
                 f"{sim_end:.2f}°). From first to last pose the model's rest moves "
                 f"{e1 - e0:+.2f}°, the IMU's reading {m1[k] - m0[k]:+.2f}°."
             )
+            lead = r.metrics[key] - r.baselines["hold"][key]
+            if lead < r.floor[key]:
+                text += (
+                    f" `hold`'s lead, {lead:.2f}°, is below this trial's own IMU–motion-capture "
+                    f"disagreement in {axis}, {fmt(r.floor[key])}°."
+                )
             offsets += [abs(e0 - m0[k]), abs(e1 - m1[k])]
             if same:
                 spread = max(abs(m0[k] - v) for _, v in same)
