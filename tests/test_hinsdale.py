@@ -358,11 +358,7 @@ def test_the_trim_makes_the_measured_start_a_rest() -> None:
         d.qpos[:] = qpos
         d.qfrc_applied[3:6] = moment
         mujoco.mj_forward(p.model, d)
-        gains = model.servo_gains(p, d)
-        q0 = qpos[p.qpos]
-        for _ in range(750):  # 3 s
-            d.qfrc_applied[p.dofs] = model.servo_torque(p, d, gains, q0, np.zeros(4))
-            mujoco.mj_step(p.model, d)
+        model.hold_pose(p, d, qpos[p.qpos], 3.0)
         start = replay.roll_pitch_yaw(qpos[3:7])[:2]
         drift[name] = np.degrees(np.abs(replay.roll_pitch_yaw(d.qpos[3:7])[:2] - start)).max()
     # (what is left: the servo's first steps, the vehicle's slow rise on its +0.028 N)
@@ -417,20 +413,19 @@ def test_the_servo_holds_and_follows_the_record_under_the_arms_load() -> None:
     # own weight in water, which a PD of the same stiffness alone does
     p = model.build()
     q0 = model.joint_angles(_shipped("003-0").joints[0])
-    zero = np.zeros(4)
     sag = {}
     for name in ("servo", "pd alone"):
         d = mujoco.MjData(p.model)
         d.qpos[3:7] = [1, 0, 0, 0]
         d.qpos[p.qpos] = q0
         mujoco.mj_forward(p.model, d)
-        gains = model.servo_gains(p, d)
-        for _ in range(500):  # 2 s
-            tau = model.servo_torque(p, d, gains, q0, zero)
-            if name == "pd alone":
-                tau = gains[0] * (q0 - d.qpos[p.qpos]) - gains[1] * d.qvel[p.dofs]
-            d.qfrc_applied[p.dofs] = tau
-            mujoco.mj_step(p.model, d)
+        if name == "servo":
+            model.hold_pose(p, d, q0, 2.0)
+        else:
+            kp, kd = model.servo_gains(p, d)
+            for _ in range(500):  # 2 s
+                d.qfrc_applied[p.dofs] = kp * (q0 - d.qpos[p.qpos]) - kd * d.qvel[p.dofs]
+                mujoco.mj_step(p.model, d)
         sag[name] = np.degrees(np.abs(d.qpos[p.qpos] - q0)).max()
     assert sag["servo"] < 0.01
     assert sag["pd alone"] > 0.5

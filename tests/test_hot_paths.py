@@ -21,6 +21,19 @@ from hydroarm.params import ArmParams, Payload, Water
 TASK = Path(__file__).resolve().parents[1] / "tasks" / "line_ideal.toml"
 
 
+def _count_compiles(monkeypatch: pytest.MonkeyPatch, name: str) -> list:
+    """Calls of ``hydroarm.plant.<name>`` from now on, each as its ``mode`` keyword."""
+    compiles = []
+    real = getattr(plant, name)
+
+    def counted(*args: object, **kwargs: object) -> mujoco.MjModel:
+        compiles.append(kwargs.get("mode"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plant, name, counted)
+    return compiles
+
+
 def test_validate_checks_a_clear_path_in_one_batch(monkeypatch: pytest.MonkeyPatch) -> None:
     # every episode build validates its path: 401 single-point inverse kinematics
     # calls were a tenth of the episode's Python time
@@ -193,14 +206,7 @@ def test_episodes_share_one_compile_of_their_plant_keyed_by_everything_it_depend
 
     exp = taskfile.load(TASK)
     first, _ = build_environment(exp.env)
-    compiles = []
-    real = plant.build_model
-
-    def counted(*args: object, **kwargs: object) -> mujoco.MjModel:
-        compiles.append(kwargs.get("mode"))
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(plant, "build_model", counted)
+    compiles = _count_compiles(monkeypatch, "build_model")
     second, _ = build_environment(exp.env)
     assert compiles == []
     a, b = first.physics.model.ptr, second.physics.model.ptr
@@ -479,14 +485,8 @@ def test_any_arms_episodes_share_one_compile_of_the_files_plant_and_controller_m
     ideal = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
     first, _ = build_environment(ideal.env)
     policy = experiment.make_policy(ideal, controllers.MRC)
-    compiles = []
-    real = plant.build_arm_model
-
-    def counted(*args: object, **kwargs: object) -> mujoco.MjModel:
-        compiles.append(kwargs.get("mode"))
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(plant, "build_arm_model", counted)
+    real = plant.build_arm_model  # the unpatched compile, for the fresh models below
+    compiles = _count_compiles(monkeypatch, "build_arm_model")
     second, _ = build_environment(ideal.env)
     again = experiment.make_policy(ideal, controllers.MRC)
     assert compiles == []

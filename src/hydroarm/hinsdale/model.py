@@ -225,6 +225,19 @@ def joint_angles(recorded: np.ndarray) -> np.ndarray:
     return np.asarray(recorded) - np.array(config.JOINT_OFFSETS)
 
 
+def hold_pose(p: Plant, d: mujoco.MjData, q: np.ndarray, duration: float) -> None:
+    """Step ``d`` for ``duration`` [s] with the servo holding the joints at ``q`` (4,) [rad].
+
+    The gains of :func:`servo_gains` at ``d``'s state (``mj_forward`` done), held; the
+    vehicle free, with whatever ``d.qfrc_applied`` already holds on its dofs.
+    """
+    gains = servo_gains(p, d)
+    zero = np.zeros(len(p.dofs))
+    for _ in range(int(duration / p.model.opt.timestep)):
+        d.qfrc_applied[p.dofs] = servo_torque(p, d, gains, q, zero)
+        mujoco.mj_step(p.model, d)
+
+
 def equilibrium(p: Plant, q: np.ndarray, duration: float = 60.0) -> np.ndarray:
     """Roll, pitch (2,) [rad] where the vehicle comes to rest with the joints held at ``q``."""
     m = p.model
@@ -232,11 +245,7 @@ def equilibrium(p: Plant, q: np.ndarray, duration: float = 60.0) -> np.ndarray:
     d.qpos[3:7] = [1, 0, 0, 0]
     d.qpos[p.qpos] = q
     mujoco.mj_forward(m, d)
-    gains = servo_gains(p, d)
-    zero = np.zeros(len(p.dofs))
-    for _ in range(int(duration / m.opt.timestep)):
-        d.qfrc_applied[p.dofs] = servo_torque(p, d, gains, q, zero)
-        mujoco.mj_step(m, d)
+    hold_pose(p, d, q, duration)
     from hydroarm.uvms.plant import roll_pitch_yaw
 
     return roll_pitch_yaw(d.qpos[3:7])[:2]
