@@ -193,6 +193,7 @@ def test_validate_one_shipped_trial(tmp_path: Path) -> None:
     assert all(set(b) == keys for b in trial["baselines"].values())
     assert set(doc["median"]) == keys | {"baselines"}
     assert trial["roll_rmse_deg"] < trial["baselines"]["hold"]["roll_rmse_deg"]
+    assert doc["source_judgement"] == {}  # the data set's authors say nothing of 012-1
     assert (out / "012-1.png").stat().st_size > 10_000
     assert "| 012-1 |" in (out / "table.md").read_text()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
@@ -203,7 +204,9 @@ def test_a_trial_in_the_original_format_runs_with_the_same_command(tmp_path: Pat
     out = tmp_path / "out"
     argv = ["validate", "hinsdale", "--data", str(tmp_path / "orig"), "--out", str(out)]
     assert cli.main([*argv, "--published", "--quiet"]) == 0
-    assert list(json.loads((out / "validation.json").read_text())["trials"]) == ["015-0"]
+    doc = json.loads((out / "validation.json").read_text())
+    assert list(doc["trials"]) == ["015-0"]
+    assert doc["source_judgement"] == {"015-0": "the arm speeds up midway"}
 
 
 def test_the_identified_table_round_trips(tmp_path: Path) -> None:
@@ -481,3 +484,44 @@ def test_the_trim_section_reports_each_trials_replays() -> None:
     # 012-3's trimmed replay beats hold in roll and pitch: the section says so
     assert r.metrics["pitch_rmse_deg"] < r.baselines["hold"]["pitch_rmse_deg"]
     assert "beats `hold` in roll and pitch on every test trial" in text
+
+
+def test_the_data_sets_own_judgement_is_named_and_used_for_nothing() -> None:
+    # the exclude list is the seven trials iteratethroughtestdata.jl leaves out
+    assert set(data.SOURCE_EXCLUDED) & set(data.SHIPPED) == {"009-1", "012-3", "014-0", "014-1"}
+    codes = (*data.SOURCE_EXCLUDED, *data.SOURCE_VERY_GOOD, *data.SOURCE_REMARKS)
+    assert all(data.CODE_RE.match(c) for c in codes)
+    assert data.source_judgement("014-0") == "excluded"
+    assert data.source_judgement("006-3") == "very good"
+    assert data.source_judgement("012-2") == "two joints reach their limits"
+    assert data.source_judgement("012-1") == ""
+    # the split does not follow it: excluded trials are trained on and tested
+    assert "009-1" in data.TRAINING and "014-0" in data.TEST
+
+
+def test_the_judgement_section_reports_the_kept_and_the_excluded_trials() -> None:
+    from hydroarm.hinsdale import report
+    from hydroarm.reports import hinsdale as page
+
+    codes = ["014-0", "015-0"]
+    params = config.attitude_set_only(config.read_params(config.identified_path()))
+    default = report.validate(SHIPPED, codes, params)
+    published = report.validate(SHIPPED, codes, config.Params())
+    text = page.judgement_text(published, default, (), codes)
+    r = default[0]
+    assert r.code == "014-0"
+    row = next(line for line in text.splitlines() if line.startswith("| 014-0 |"))
+    beats = all(r.metrics[k] < r.baselines["hold"][k] for k in ("roll_rmse_deg", "pitch_rmse_deg"))
+    assert row.endswith(f"| {'yes' if beats else 'no'} |") and "| excluded |" in row
+    # 015-0 carries a remark but no exclusion: it is the one test trial kept here
+    assert "| 015-0 | test | the arm speeds up midway |" in text
+    kept = default[1].metrics
+    assert (
+        f"{report.fmt(kept['roll_rmse_deg'])} / {report.fmt(kept['pitch_rmse_deg'])}° with "
+        "`validate`'s default" in text
+    )
+    if not beats:
+        assert (
+            "`hold` is as good as the default on 014-0, of which the authors exclude 014-0." in text
+        )
+    assert page.excluded_note(data.TEST).startswith("3 of the 9 test trials (012-3, 014-0, 014-1)")

@@ -48,6 +48,54 @@ TRAINING = (
 TEST = ("012-0", "012-1", "012-2", "012-3", "014-0", "014-1", "014-2", "015-0", "015-1")
 #: The 26 trials shipped in ``data/hinsdale2023/`` (003-0 … 015-1).
 SHIPPED = TRAINING + TEST
+
+#: The data set's authors' own judgement of its trials, from the comments of
+#: ``src/hinsdale_post_processing/simvsrealplotting.jl`` @ 18d9b2f ("EXCLUDE list",
+#: "Very good list", "Oddities"; the remarks below are paraphrased). Their exclude list
+#: is also exactly the seven trials their ``iteratethroughtestdata.jl`` leaves out of
+#: ``top_50_trajs`` (57 trials less 7). Facts to read the results by: nothing in
+#: hydroarm selects, fits or weights a trial by them, and the split above is unchanged.
+SOURCE_EXCLUDED = ("009-1", "012-3", "014-0", "014-1", "019-1", "020-0", "_alt_009-0")
+#: The trials the same file calls very good.
+SOURCE_VERY_GOOD = ("006-3", "014-2", "024-2", "_alt_008-0")
+#: The same file's remarks on single trials (paraphrased).
+SOURCE_REMARKS = {
+    "003-1": "touches the pool floor before the arm starts",
+    "004-1": "a joint reaches its limit; the vehicle wobbles",
+    "005-1": "the arm follows its command poorly",
+    "005-2": "a joint reaches its limit; the vehicle wobbles",
+    "005-3": "wobbles before and after the motion (a joint at its limit)",
+    "006-1": "the arm's own controller misses the end position",
+    "006-2": "marked with question marks, no reason given",
+    "006-4": "the arm's own controller ends at a wrong position",
+    "007-0": "the arm's own controller ends at a wrong position",
+    "012-0": "the arm speeds up midway; fits better than it should",
+    "012-2": "two joints reach their limits",
+    "015-0": "the arm speeds up midway",
+    "015-1": "joints reach their limits",
+    "016-0": "the arm speeds up midway and leaves its track",
+    "016-1": "starts out of a wobble",
+    "020-1": "a joint reaches its limit",
+    "025-1": "starts out of a wobble; two joints reach their limits",
+    "_alt_002-0": "the arm's own controller performs poorly",
+}
+
+
+def source_judgement(code: str) -> str:
+    """The data set's authors' judgement of trial ``code`` in words ("" if none).
+
+    Example: ``source_judgement("014-0") == "excluded"``.
+    """
+    words = []
+    if code in SOURCE_EXCLUDED:
+        words.append("excluded")
+    if code in SOURCE_VERY_GOOD:
+        words.append("very good")
+    if code in SOURCE_REMARKS:
+        words.append(SOURCE_REMARKS[code])
+    return "; ".join(words)
+
+
 #: A trial code: the data set's ``NNN-N`` (``_alt_NNN-N`` for its alternative set).
 CODE_RE = re.compile(r"^(_alt_)?[0-9]{3}-[0-9]$")
 #: Larger files are refused before they are read [bytes].

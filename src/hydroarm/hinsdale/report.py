@@ -126,6 +126,10 @@ def to_json(
         "trials": trials,
         "median": medians,
         "imu_mocap_floor": floor,
+        # the data set's authors' own judgement of these trials, where they give one
+        "source_judgement": {
+            r.code: data.source_judgement(r.code) for r in results if data.source_judgement(r.code)
+        },
         "identification": _clean_fit(fit),
         "settings": {
             "data": source,

@@ -224,6 +224,7 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             f"| IMU vs motion capture (floor) | {fmt(pub_test['floor_roll'])} | "
             f"{fmt(pub_test['floor_pitch'])} | | | |",
             "",
+            *([excluded_note(test), ""] if excluded_note(test) else []),
             "## Identified parameters",
             "",
             "`hydroarm identify` fits in two stages on the training trials only "
@@ -296,7 +297,80 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             table(results),
         ]
     lines += [_arm_matters(chosen or published), ""]
+    if chosen is not None:
+        lines += [judgement_text(published, chosen, train, test), ""]
     return "\n".join(lines)
+
+
+def excluded_note(test: Sequence[str]) -> str:
+    """A sentence naming the test trials the data set's authors exclude ("" if none)."""
+    out = [c for c in test if c in data.SOURCE_EXCLUDED]
+    if not out:
+        return ""
+    return (
+        f"{len(out)} of the {len(test)} test trials ({', '.join(out)}) are on the data "
+        "set's authors' own exclude list; the medians above keep them (\"The data set's "
+        'own judgement of its trials" below).'
+    )
+
+
+def judgement_text(published: Sequence[TrialResult], chosen: Sequence[TrialResult],
+                   train: Sequence[str], test: Sequence[str]) -> str:  # fmt: skip
+    """The section on the data set's authors' judgement of its trials (Markdown).
+
+    ``chosen`` are the results of the parameters ``validate`` uses by default. The
+    judgement is reported beside the results; every median elsewhere keeps every trial.
+    """
+    by_code = {r.code: r for r in chosen}
+    kept = [c for c in test if c not in data.SOURCE_EXCLUDED]
+    pub, idt = _medians(published, kept), _medians(chosen, kept)
+    losses = sorted({w.split(" ")[0] for w in hold_losses(chosen, test)})
+    rows = [
+        "| trial | set | the authors' judgement | roll / pitch RMSE [°] | beats `hold` |",
+        "| --- | --- | --- | ---: | --- |",
+    ]
+    for code in (*train, *test):
+        words = data.source_judgement(code)
+        if not words or code not in by_code:
+            continue
+        m, h = by_code[code].metrics, by_code[code].baselines["hold"]
+        beats = all(m[f"{a}_rmse_deg"] < h[f"{a}_rmse_deg"] for a in ("roll", "pitch"))
+        rows.append(
+            f"| {code} | {'test' if code in test else 'training'} | {words} | "
+            f"{fmt(m['roll_rmse_deg'])} / {fmt(m['pitch_rmse_deg'])} | "
+            f"{'yes' if beats else 'no'} |"
+        )
+    excluded_losses = [c for c in losses if c in data.SOURCE_EXCLUDED]
+    return "\n".join(
+        [
+            "## The data set's own judgement of its trials",
+            "",
+            "The data set's authors judged its trials in the comments of their "
+            "`src/hinsdale_post_processing/simvsrealplotting.jl` (@ 18d9b2f): an exclude "
+            "list (the same seven trials their `iteratethroughtestdata.jl` leaves out), a "
+            "list of very good trials and remarks on single trials (paraphrased below; "
+            "`hydroarm.hinsdale.data.SOURCE_EXCLUDED`, `SOURCE_REMARKS`). hydroarm fits, "
+            "selects and weights no trial by them: the split and every median above keep "
+            "every shipped trial. They are reported because they say which trials the "
+            "authors themselves would not compare a model with. The shipped trials they "
+            "judge, with `validate`'s default results:",
+            "",
+            "\n".join(rows),
+            "",
+            f"On the {len(kept)} test trials the authors keep ({', '.join(kept)}): median "
+            f"RMSE roll / pitch {fmt(pub['roll_rmse_deg'])} / {fmt(pub['pitch_rmse_deg'])}° "
+            f"with the published configuration, {fmt(idt['roll_rmse_deg'])} / "
+            f"{fmt(idt['pitch_rmse_deg'])}° with `validate`'s default; the default beats "
+            f"`hold` on {idt['beats_hold']} of {idt['n']}, the published configuration on "
+            f"{pub['beats_hold']} of {pub['n']}."
+            + (
+                f" `hold` is as good as the default on {', '.join(losses)}, of which the "
+                f"authors exclude {', '.join(excluded_losses) or 'none'}."
+                if losses
+                else ""
+            ),
+        ]
+    )
 
 
 def hold_losses(results: Sequence[TrialResult], codes: Sequence[str]) -> list[str]:
@@ -618,6 +692,11 @@ def hold_mechanism(
                 text += (
                     f" `hold`'s lead, {lead:.2f}°, is below this trial's own IMU–motion-capture "
                     f"disagreement in {axis}, {fmt(r.floor[key])}°."
+                )
+            if r.code in data.SOURCE_EXCLUDED:
+                text += (
+                    f" The data set's authors exclude {r.code} from their own comparisons "
+                    '("The data set\'s own judgement of its trials" below).'
                 )
             offsets += [abs(e0 - m0[k]), abs(e1 - m1[k])]
             if same:
