@@ -525,3 +525,29 @@ def test_the_judgement_section_reports_the_kept_and_the_excluded_trials() -> Non
             "`hold` is as good as the default on 014-0, of which the authors exclude 014-0." in text
         )
     assert page.excluded_note(data.TEST).startswith("3 of the 9 test trials (012-3, 014-0, 014-1)")
+
+
+def test_an_error_splits_into_its_offset_and_its_motion() -> None:
+    from hydroarm.hinsdale import report
+    from hydroarm.reports import hinsdale as page
+
+    t = np.linspace(0.0, 1.0, 201)
+    err = np.column_stack([0.7 + 0.2 * np.sin(2 * np.pi * t), -0.3 + 0.0 * t])
+    err[5, 0] = np.nan
+    mean, spread = page.split_error(err)
+    rmse = np.sqrt(np.nanmean(err**2, axis=0))
+    np.testing.assert_allclose(mean**2 + spread**2, rmse**2, rtol=1e-12)
+    assert mean[1] == pytest.approx(-0.3) and spread[1] == pytest.approx(0.0, abs=1e-12)
+    assert all(np.isnan(page.split_error(np.full((3, 2), np.nan))[0]))
+
+    codes = ["015-0"]
+    published = report.validate(SHIPPED, codes, config.Params())
+    text = page.offset_and_motion(published, published, codes)
+    r = published[0].replay
+    m, sd = page.split_error(np.degrees(r.sim - r.imu))
+    fm, fsd = page.split_error(np.degrees(r.mocap - r.imu))
+    row = next(line for line in text.splitlines() if line.startswith("| published |"))
+    assert row == "| published | " + " | ".join(report.fmt(v) for v in (*abs(m), *sd)) + " |"
+    assert f"motion capture {report.fmt(fsd[0])}° / {report.fmt(fsd[1])}°." in text
+    if np.all(abs(fm) > fsd):
+        assert "disagree mostly by a constant offset, in roll and in pitch." in text

@@ -225,6 +225,8 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             f"{fmt(pub_test['floor_pitch'])} | | | |",
             "",
             *([excluded_note(test), ""] if excluded_note(test) else []),
+            offset_and_motion(published, default, test),
+            "",
             "## Identified parameters",
             "",
             "`hydroarm identify` fits in two stages on the training trials only "
@@ -300,6 +302,73 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
     if chosen is not None:
         lines += [judgement_text(published, chosen, train, test), ""]
     return "\n".join(lines)
+
+
+def split_error(err: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """An error series (n, 2) [deg] split into its mean and its RMS about the mean.
+
+    The two add in squares to its RMSE: ``rmse² = mean² + spread²`` (NaN samples left
+    out; NaN where no sample is finite).
+    """
+    err = np.asarray(err, dtype=float)
+    if not np.any(np.isfinite(err)):
+        return np.full(2, np.nan), np.full(2, np.nan)
+    return np.nanmean(err, axis=0), np.nanstd(err, axis=0)
+
+
+def offset_and_motion(published: Sequence[TrialResult], default: Sequence[TrialResult],
+                      test: Sequence[str]) -> str:  # fmt: skip
+    """The test trials' errors split into a constant offset and the motion's (Markdown).
+
+    Per trial the error against the IMU splits into its mean over the trial (an offset:
+    a mounting, a trim) and its RMS about that mean (the motion's error); the table
+    gives their medians over ``test`` for each configuration and for the IMU–motion-
+    capture disagreement.
+    """
+
+    def of(results: Sequence[TrialResult], floor: bool = False) -> np.ndarray:
+        """Medians [|offset| roll, |offset| pitch, motion roll, motion pitch] [deg]."""
+        parts = [
+            split_error(np.degrees((r.replay.mocap if floor else r.replay.sim) - r.replay.imu))
+            for r in results
+            if r.code in test
+        ]
+        rows = np.array([np.concatenate([np.abs(m), sd]) for m, sd in parts])
+        return np.nanmedian(rows, axis=0)
+
+    pub, idt, flo = of(published), of(default), of(published, floor=True)
+
+    def row(v: np.ndarray) -> str:
+        return " | ".join(fmt(float(x)) for x in v)
+
+    def motion(v: np.ndarray) -> str:
+        return f"{fmt(float(v[2]))}° / {fmt(float(v[3]))}°"
+
+    larger = [bool(flo[k] > flo[k + 2]) for k in (0, 1)]
+    if all(larger):
+        mostly = "mostly by a constant offset, in roll and in pitch."
+    elif not any(larger):
+        mostly = "mostly in the motion, in roll and in pitch."
+    else:
+        a, b = ("roll", "pitch") if larger[0] else ("pitch", "roll")
+        mostly = f"mostly by a constant offset in {a}, in the motion in {b}."
+    return "\n".join(
+        [
+            "Where the error is, on the test trials: each trial's error against the IMU "
+            "split into its mean over the trial (a constant offset: a mounting, a trim) and "
+            "its RMS about that mean (the error of the motion; the two add in squares to "
+            "the RMSE), medians over the test trials:",
+            "",
+            "| | offset roll [°] | offset pitch [°] | motion roll [°] | motion pitch [°] |",
+            "| --- | ---: | ---: | ---: | ---: |",
+            f"| published | {row(pub)} |",
+            f"| identified: the attitude set (`validate`'s default) | {row(idt)} |",
+            f"| motion capture (the floor) | {row(flo)} |",
+            "",
+            f"The IMU and motion capture disagree {mostly} The motion's error (roll / pitch): "
+            f"published {motion(pub)}, identified {motion(idt)}, motion capture {motion(flo)}.",
+        ]
+    )
 
 
 def excluded_note(test: Sequence[str]) -> str:
