@@ -30,7 +30,8 @@ CURRENTS = (
     (-0.3, 0.8, 0.2),
     (0.1, -0.4, -0.9),
 )
-# Tolerances. Measured (mujoco 4.0.1, gcc 12 -O2, x86-64): qacc, M and qfrc_passive
+# Tolerances. Measured (mujoco 4.0.1, gcc 12 -O2, x86-64; the -O3 -ffp-contract=off build
+# since gives the same bits, mujoco 4.1.0, 14 episodes compared): qacc, M and qfrc_passive
 # agree to ≤ 6e-15 relative at random states; along the 10 s trajectories qpos agrees to
 # 5e-12 rad (paper mode, offset arm) and 5e-15 rad (mujoco mode): rounding differences
 # grow along the fast, chaotic motion. TRAJECTORY_ATOL leaves a factor 20 of margin.

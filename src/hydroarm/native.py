@@ -54,7 +54,19 @@ import mujoco
 
 SOURCE = Path(__file__).resolve().parent / "native" / "hydro_passive.c"
 LIBRARY_STEM = "hydro_passive"
-CFLAGS = ("-O2", "-std=c11", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra")
+#: -O3: the Alpha-class arm's plant step 3-7 % faster than with -O2 (docs/performance.md),
+#: the same results bit for bit (no -ffast-math: nothing reassociated); -ffp-contract=off:
+#: no compiler fuses a multiply and an add that the Python reference rounds apart.
+CFLAGS = (
+    "-O3",
+    "-ffp-contract=off",
+    "-std=c11",
+    "-fPIC",
+    "-shared",
+    "-fvisibility=hidden",
+    "-Wall",
+    "-Wextra",
+)
 
 _lock = threading.Lock()
 _state: dict[str, object] = {"tried": False, "lib": None, "reason": None, "warned": False}
