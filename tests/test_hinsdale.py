@@ -551,3 +551,13 @@ def test_an_error_splits_into_its_offset_and_its_motion() -> None:
     assert f"motion capture {report.fmt(fsd[0])}° / {report.fmt(fsd[1])}°." in text
     if np.all(abs(fm) > fsd):
         assert "disagree mostly by a constant offset, in roll and in pitch." in text
+
+
+def test_validate_notes_a_trial_the_data_sets_authors_exclude(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["validate", "hinsdale", "--trials", "014-0", "015-0", "--out", str(tmp_path / "o")]
+    assert cli.main([*argv, "--published", "--quiet"]) == 0
+    notes = [line for line in capsys.readouterr().out.splitlines() if line.startswith("note:")]
+    # 014-0 is on their exclude list, 015-0 only carries a remark
+    assert notes == ["note: the data set's authors exclude 014-0 from their own comparisons"]

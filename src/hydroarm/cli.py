@@ -471,12 +471,16 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     with tqdm(total=len(codes), desc="validate hinsdale", unit="trial", disable=args.quiet) as bar:
         results = report.validate(folder, codes, params, progress=lambda _: bar.update())
     report.write_outputs(results, params, args.out, str(folder), fit)
-    med = report.to_json(results, params, str(folder))["median"]
+    doc = report.to_json(results, params, str(folder))
+    med = doc["median"]
     print(
         f"{len(results)} trials: median RMSE roll {med['roll_rmse_deg']:.2f} deg, pitch "
         f"{med['pitch_rmse_deg']:.2f} deg; wrote {Path(args.out)}/validation.json, table.md "
         "and a figure per trial"
     )
+    for code, words in doc["source_judgement"].items():
+        if "excluded" in words.split("; "):
+            print(f"note: the data set's authors exclude {code} from their own comparisons")
     return 0
 
 
