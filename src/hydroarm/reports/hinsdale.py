@@ -393,7 +393,12 @@ def judgement_text(published: Sequence[TrialResult], chosen: Sequence[TrialResul
     by_code = {r.code: r for r in chosen}
     kept = [c for c in test if c not in data.SOURCE_EXCLUDED]
     pub, idt = _medians(published, kept), _medians(chosen, kept)
-    losses = sorted({w.split(" ")[0] for w in hold_losses(chosen, test)})
+    keys = ("roll_rmse_deg", "pitch_rmse_deg")
+    losses = [
+        r.code
+        for r in chosen
+        if r.code in test and any(r.metrics[k] >= r.baselines["hold"][k] for k in keys)
+    ]
     rows = [
         "| trial | set | the authors' judgement | roll / pitch RMSE [°] | beats `hold` |",
         "| --- | --- | --- | ---: | --- |",
@@ -403,7 +408,7 @@ def judgement_text(published: Sequence[TrialResult], chosen: Sequence[TrialResul
         if not words or code not in by_code:
             continue
         m, h = by_code[code].metrics, by_code[code].baselines["hold"]
-        beats = all(m[f"{a}_rmse_deg"] < h[f"{a}_rmse_deg"] for a in ("roll", "pitch"))
+        beats = all(m[k] < h[k] for k in keys)
         rows.append(
             f"| {code} | {'test' if code in test else 'training'} | {words} | "
             f"{fmt(m['roll_rmse_deg'])} / {fmt(m['pitch_rmse_deg'])} | "
