@@ -128,7 +128,7 @@ def to_json(
         "imu_mocap_floor": floor,
         # the data set's authors' own judgement of these trials, where they give one
         "source_judgement": {
-            r.code: data.source_judgement(r.code) for r in results if data.source_judgement(r.code)
+            r.code: words for r in results if (words := data.source_judgement(r.code))
         },
         "identification": _clean_fit(fit),
         "settings": {

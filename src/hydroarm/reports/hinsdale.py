@@ -46,6 +46,12 @@ def _params_table(params: Params, confidence: dict | None = None) -> str:
     return "\n".join(rows) + "\n"
 
 
+def beats_hold(r: TrialResult) -> bool:
+    """Whether the model's roll and pitch RMSE are both below the ``hold`` baseline's."""
+    h = r.baselines["hold"]
+    return all(r.metrics[k] < h[k] for k in ("roll_rmse_deg", "pitch_rmse_deg"))
+
+
 def _medians(results: Sequence[TrialResult], codes: Sequence[str]) -> dict:
     sel = [r for r in results if r.code in codes]
     med = {k: median([r.metrics[k] for r in sel]) for k in replay.METRICS}
@@ -54,12 +60,7 @@ def _medians(results: Sequence[TrialResult], codes: Sequence[str]) -> dict:
             med[f"{b}_{k}"] = median([r.baselines[b][k] for r in sel])
     med["floor_roll"] = median([r.floor["roll_rmse_deg"] for r in sel])
     med["floor_pitch"] = median([r.floor["pitch_rmse_deg"] for r in sel])
-    med["beats_hold"] = sum(
-        1
-        for r in sel
-        if r.metrics["roll_rmse_deg"] < r.baselines["hold"]["roll_rmse_deg"]
-        and r.metrics["pitch_rmse_deg"] < r.baselines["hold"]["pitch_rmse_deg"]
-    )
+    med["beats_hold"] = sum(1 for r in sel if beats_hold(r))
     med["n"] = len(sel)
     return med
 
@@ -224,7 +225,7 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             f"| IMU vs motion capture (floor) | {fmt(pub_test['floor_roll'])} | "
             f"{fmt(pub_test['floor_pitch'])} | | | |",
             "",
-            *([excluded_note(test), ""] if excluded_note(test) else []),
+            *([note, ""] if (note := excluded_note(test)) else []),
             offset_and_motion(published, default, test),
             "",
             "## Identified parameters",
@@ -393,12 +394,7 @@ def judgement_text(published: Sequence[TrialResult], chosen: Sequence[TrialResul
     by_code = {r.code: r for r in chosen}
     kept = [c for c in test if c not in data.SOURCE_EXCLUDED]
     pub, idt = _medians(published, kept), _medians(chosen, kept)
-    keys = ("roll_rmse_deg", "pitch_rmse_deg")
-    losses = [
-        r.code
-        for r in chosen
-        if r.code in test and any(r.metrics[k] >= r.baselines["hold"][k] for k in keys)
-    ]
+    losses = [r.code for r in chosen if r.code in test and not beats_hold(r)]
     rows = [
         "| trial | set | the authors' judgement | roll / pitch RMSE [°] | beats `hold` |",
         "| --- | --- | --- | ---: | --- |",
@@ -407,8 +403,7 @@ def judgement_text(published: Sequence[TrialResult], chosen: Sequence[TrialResul
         words = data.source_judgement(code)
         if not words or code not in by_code:
             continue
-        m, h = by_code[code].metrics, by_code[code].baselines["hold"]
-        beats = all(m[k] < h[k] for k in keys)
+        m, beats = by_code[code].metrics, beats_hold(by_code[code])
         rows.append(
             f"| {code} | {'test' if code in test else 'training'} | {words} | "
             f"{fmt(m['roll_rmse_deg'])} / {fmt(m['pitch_rmse_deg'])} | "
