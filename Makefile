@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.hydroarm-installed
 export MUJOCO_GL ?= osmesa
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup lock demo compare reproduce crosscurrent uvms-report validate test test-ray test-rl bench lint format clean
+.PHONY: setup lock demo compare reproduce crosscurrent uvms-report validate validate-later test test-ray test-rl bench lint format clean
 
 setup: $(STAMP)
 
@@ -47,6 +47,12 @@ uvms-report: $(STAMP)
 # the Hinsdale 2023 pool trials replayed and compared (docs/validation.md, a few minutes)
 validate: $(STAMP)
 	$(PY) -m hydroarm.reports.hinsdale --out docs/validation.md
+
+# the data set's later trials, not shipped (docs/validation_later.md): DATA is its
+# data/hinsdale-data-2023 folder, e.g. from a clone of hkolano/UVMS-SysID-with-EAs
+validate-later: $(STAMP)
+	@test -n "$(DATA)" || { echo "usage: make validate-later DATA=path/to/hinsdale-data-2023"; exit 2; }
+	$(PY) -m hydroarm.reports.hinsdale_later --data "$(DATA)" --out docs/validation_later.md
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check src tests bench examples

@@ -561,3 +561,32 @@ def test_validate_notes_a_trial_the_data_sets_authors_exclude(
     notes = [line for line in capsys.readouterr().out.splitlines() if line.startswith("note:")]
     # 014-0 is on their exclude list, 015-0 only carries a remark
     assert notes == ["note: the data set's authors exclude 014-0 from their own comparisons"]
+
+
+def test_the_later_trials_page_replays_only_what_is_not_shipped(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from hydroarm.reports import hinsdale_later
+
+    folder = tmp_path / "hinsdale-data-2023"
+    trial = _shipped("015-0")
+    # the data set's layout: a shipped trial and two later ones (015-0's records under
+    # the later codes: the page's pipeline is tested here, not the later trials' physics)
+    for code in ("015-0", "019-1", "024-2"):
+        write_original(dataclasses.replace(trial, code=code), folder, every=2)
+    assert hinsdale_later.later_codes(folder) == ["019-1", "024-2"]
+    out = tmp_path / "later.md"
+    assert hinsdale_later.main(["--data", str(folder), "--out", str(out)]) == 0
+    page = out.read_text()
+    assert "| 019-1 |" in page and "| 024-2 |" in page and "| 015-0 |" not in page
+    # the authors exclude 019-1 and call 024-2 very good: both reported, the medians of
+    # every trial and of the kept ones given apart
+    assert "019-1 (excluded)" in page and "024-2 (very good)" in page
+    assert "| every trial (2) | published |" in page
+    assert "| the trials the data set's authors keep (1) | published |" in page
+    # only shipped trials there: refused in one line, nothing written
+    only = tmp_path / "only_shipped"
+    write_original(trial, only, every=2)
+    assert hinsdale_later.main(["--data", str(only), "--out", str(tmp_path / "x.md")]) == 2
+    assert "no trial there that is not shipped" in capsys.readouterr().err
+    assert not (tmp_path / "x.md").exists()

@@ -449,6 +449,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from hydroarm import outputs
     from hydroarm.hinsdale import config, data, identify, report
 
+    if args.dataset == "hinsdale-sim":
+        return _validate_study_sim(args)
     folder = Path(args.data) if args.data else data.shipped_folder()
     codes = [data.check_code(c) for c in (args.trials or data.available(folder))]
     if not codes:
@@ -481,6 +483,36 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     for code, words in doc["source_judgement"].items():
         if "excluded" in words.split("; "):
             print(f"note: the data set's authors exclude {code} from their own comparisons")
+    return 0
+
+
+def _validate_study_sim(args: argparse.Namespace) -> int:
+    from hydroarm import outputs
+    from hydroarm.hinsdale import data, studysim
+
+    for flag in ("params", "published", "heave", "trim"):
+        if getattr(args, flag):
+            raise UsageError(
+                f"--{flag} is not for hinsdale-sim: the study's simulations are checked "
+                "with the published configuration"
+            )
+    folder = Path(args.data) if args.data else studysim.shipped_folder()
+    codes = [data.check_code(c) for c in (args.trials or studysim.available(folder))]
+    if not codes:
+        raise UsageError(f"--data {folder}: no simulations there")
+    outputs.check_folder(args.out, "--out")
+    with tqdm(total=len(codes), desc="validate hinsdale-sim", unit="trial",
+              disable=args.quiet) as bar:  # fmt: skip
+        checks = studysim.run(folder, codes, progress=lambda _: bar.update())
+    studysim.write_outputs(checks, args.out, str(folder))
+    s = studysim.summary(checks)["published"]
+    print(
+        f"{len(checks)} simulations of the study: hydroarm's published configuration within "
+        f"median RMSE roll {s['median_roll_rmse_deg']:.3f} deg, pitch "
+        f"{s['median_pitch_rmse_deg']:.3f} deg (worst {s['max_roll_rmse_deg']:.3f}, "
+        f"{s['max_pitch_rmse_deg']:.3f}); wrote {Path(args.out)}/crosscheck.json, table.md "
+        "and a figure per trial"
+    )
     return 0
 
 
@@ -660,14 +692,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_tune)
 
     p = sub.add_parser("validate", help="replay measured trials and compare (hinsdale)")
-    p.add_argument("dataset", choices=("hinsdale",), help="the data set: hinsdale (2023)")
+    p.add_argument(
+        "dataset",
+        choices=("hinsdale", "hinsdale-sim"),
+        help="hinsdale: the 2023 pool trials; hinsdale-sim: the study's own simulations of "
+        "them (its data/sim_trajs), replayed with the published configuration",
+    )
     p.add_argument(
         "--data",
         default=None,
-        help="folder of the trials, original or shipped form (default: data/hinsdale2023)",
+        help="folder of the trials, original or shipped form (default: data/hinsdale2023; "
+        "hinsdale-sim: data/hinsdale2023/study_sim, or the study's data/sim_trajs)",
     )
     p.add_argument("--trials", nargs="+", metavar="CODE", help="trial codes (default: all)")
-    p.add_argument("--out", required=True, help="folder for validation.json and figures")
+    p.add_argument(
+        "--out", required=True, help="folder for validation.json (crosscheck.json) and figures"
+    )
     p.add_argument(
         "--params",
         default=None,

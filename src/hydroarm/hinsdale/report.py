@@ -12,11 +12,13 @@ The documentation page, docs/validation.md, is written by
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import statistics
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -197,44 +199,58 @@ def table(results: Sequence[TrialResult]) -> str:
     return head + "\n".join(rows) + "\n"
 
 
-def figure(result: TrialResult, path: Path) -> None:
-    """Simulated vs measured roll, pitch and depth of one trial, written to ``path``."""
+def replay_figure(path: Path, draw: Callable[[Any], str]) -> None:
+    """A replay's figure, written to ``path``: roll, pitch and a third panel over time.
+
+    ``draw(axes)`` plots on the three axes (roll and pitch in degrees), labels the
+    third's y axis and returns the title; legends, grids and the time axis are added.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    r = result.replay
-    t = r.time - r.time[0]
     fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
-    for k, (ax, name) in enumerate(zip(axes[:2], ("roll", "pitch"), strict=True)):
-        ax.plot(t, np.degrees(r.imu[:, k]), color="k", lw=1.6, label="IMU")
-        ax.plot(t, np.degrees(r.mocap[:, k]), color="0.55", lw=1.0, label="motion capture")
-        ax.plot(t, np.degrees(result.variants["full"][0][:, k]), color="tab:blue", lw=1.4,
-                label="model")  # fmt: skip
-        ax.plot(t, np.degrees(result.variants["dry_arm"][0][:, k]), color="tab:orange", lw=0.9,
-                ls="--", label="dry arm")  # fmt: skip
-        ax.axhline(np.degrees(r.hold[k]), color="tab:red", lw=0.8, ls=":", label="hold")
+    title = draw(axes)
+    for ax, name in zip(axes[:2], ("roll", "pitch"), strict=True):
         ax.set_ylabel(f"{name} [°]")
+    for ax in axes:
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8, ncol=3)
-    ax = axes[2]
-    ax.plot(t, r.pos[:, 2], color="0.55", lw=1.0, label="motion capture z")
-    ax.plot(t, result.variants["full"][1][:, 2], color="tab:blue", lw=1.4, label="model z")
-    ax.set_ylabel("height in the pool [m]")
-    ax.set_xlabel("time from the replay's start [s]")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    m = result.metrics
-    fig.suptitle(
-        f"Hinsdale trial {result.code}: roll RMSE {fmt(m['roll_rmse_deg'])}°, pitch RMSE "
-        f"{fmt(m['pitch_rmse_deg'])}° (IMU–mocap {fmt(result.floor['roll_rmse_deg'])}°, "
-        f"{fmt(result.floor['pitch_rmse_deg'])}°)",
-        fontsize=10,
-    )
+    axes[2].legend(loc="best", fontsize=8)
+    axes[2].set_xlabel("time from the replay's start [s]")
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def figure(result: TrialResult, path: Path) -> None:
+    """Simulated vs measured roll, pitch and depth of one trial, written to ``path``."""
+    r = result.replay
+    t = r.time - r.time[0]
+
+    def draw(axes: Any) -> str:
+        for k, ax in enumerate(axes[:2]):
+            ax.plot(t, np.degrees(r.imu[:, k]), color="k", lw=1.6, label="IMU")
+            ax.plot(t, np.degrees(r.mocap[:, k]), color="0.55", lw=1.0, label="motion capture")
+            ax.plot(t, np.degrees(result.variants["full"][0][:, k]), color="tab:blue", lw=1.4,
+                    label="model")  # fmt: skip
+            ax.plot(t, np.degrees(result.variants["dry_arm"][0][:, k]), color="tab:orange",
+                    lw=0.9, ls="--", label="dry arm")  # fmt: skip
+            ax.axhline(np.degrees(r.hold[k]), color="tab:red", lw=0.8, ls=":", label="hold")
+        ax = axes[2]
+        ax.plot(t, r.pos[:, 2], color="0.55", lw=1.0, label="motion capture z")
+        ax.plot(t, result.variants["full"][1][:, 2], color="tab:blue", lw=1.4, label="model z")
+        ax.set_ylabel("height in the pool [m]")
+        m = result.metrics
+        return (
+            f"Hinsdale trial {result.code}: roll RMSE {fmt(m['roll_rmse_deg'])}°, pitch RMSE "
+            f"{fmt(m['pitch_rmse_deg'])}° (IMU–mocap {fmt(result.floor['roll_rmse_deg'])}°, "
+            f"{fmt(result.floor['pitch_rmse_deg'])}°)"
+        )
+
+    replay_figure(path, draw)
 
 
 def write_outputs(
@@ -248,16 +264,27 @@ def write_outputs(
 
     ``fit``: see :func:`to_json`.
     """
+    doc = to_json(results, params, source, fit)
+    texts = {"validation.json": json.dumps(doc, indent=2, allow_nan=False) + "\n",
+             "table.md": table(results)}  # fmt: skip
+    write_staged(out, texts, {f"{r.code}.png": functools.partial(figure, r) for r in results})
+
+
+def write_staged(
+    out: str | Path, texts: dict[str, str], figures: dict[str, Callable[[Path], None]]
+) -> None:
+    """Write each text (name → content) and figure (name → writer of a path) into ``out``.
+
+    All or none: everything is written into a staging folder first and moved together
+    (:class:`hydroarm.outputs.Staging`), so a failure leaves ``out`` as it was.
+    """
     out = Path(out)
     with outputs.Staging() as stage:
         tmp = stage.folder(out)
-        doc = to_json(results, params, source, fit)
-        (tmp / "validation.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
-        (tmp / "table.md").write_text(table(results))
-        names = ["validation.json", "table.md"]
-        for r in results:
-            figure(r, tmp / f"{r.code}.png")
-            names.append(f"{r.code}.png")
-        for name in names:
+        for name, text in texts.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        for name, write in figures.items():
+            write(tmp / name)
+        for name in (*texts, *figures):
             stage.move(tmp / name, out / name)
         stage.commit()

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from hydroarm import outputs
-from hydroarm.hinsdale import config, data, identify, model, replay
+from hydroarm.hinsdale import config, data, identify, model, replay, studysim
 from hydroarm.hinsdale.config import Params
 from hydroarm.hinsdale.report import (
     BASELINES,
@@ -52,7 +52,12 @@ def beats_hold(r: TrialResult) -> bool:
     return all(r.metrics[k] < h[k] for k in ("roll_rmse_deg", "pitch_rmse_deg"))
 
 
-def _medians(results: Sequence[TrialResult], codes: Sequence[str]) -> dict:
+def medians(results: Sequence[TrialResult], codes: Sequence[str]) -> dict:
+    """Medians over the trials of ``codes`` (metrics, baselines, floor; counts).
+
+    The metrics', each baseline's and the floor's roll and pitch RMSE medians, with
+    ``beats_hold`` (on how many trials the model beats it) and ``n`` (how many trials).
+    """
     sel = [r for r in results if r.code in codes]
     med = {k: median([r.metrics[k] for r in sel]) for k in replay.METRICS}
     for b in BASELINES:
@@ -121,7 +126,7 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
     ``heave``: :func:`heave_text`; ``hold``: :func:`hold_mechanism`.
     """
     test, train = data.TEST, data.TRAINING
-    pub_test = _medians(published, test)
+    pub_test = medians(published, test)
     worst = [float(np.degrees(np.nanmax(r.replay.joint_rmse))) for r in published]
     track = (max(worst), median(worst))
     lines = [
@@ -169,7 +174,10 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
         "",
         f"Split: training {train[0]} … {train[-1]} ({len(train)} trials), test "
         f"{test[0]} … {test[-1]} ({len(test)} trials); nothing is fitted to the test trials "
-        "or to the data set's later trials (016-0 on, not shipped).",
+        "or to the data set's later trials (016-0 on and the `_alt_` trials, not shipped). "
+        "Those later trials, replayed from the data set's own files with the same "
+        "parameters as an independent check: [validation_later.md](validation_later.md) "
+        "(`make validate-later DATA=DIR`, where the data set is at hand).",
         "",
         "## The configuration (published)",
         "",
@@ -180,12 +188,12 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
         config_table(),
     ]
     if identified is not None:
-        idt = _medians(identified, test)
+        idt = medians(identified, test)
         default = list(attitude_only) if attitude_only else list(identified)
         att = {r.code: r.metrics for r in attitude_only} if attitude_only else {}
         forced = forced_test or []
-        att_med = _medians(default, test)
-        tr_default, tr_heave = _medians(default, train), _medians(identified, train)
+        att_med = medians(default, test)
+        tr_default, tr_heave = medians(default, train), medians(identified, train)
         hold_pos = median([r.baselines["hold"]["position_rmse_m"] for r in published
                            if r.code in test])  # fmt: skip
         lines += [
@@ -289,7 +297,7 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
     for title, results in (("published configuration", published), (shown, chosen)):
         if results is None:
             continue
-        tr, te = _medians(results, train), _medians(results, test)
+        tr, te = medians(results, train), medians(results, test)
         lines += [
             f"## Trial by trial, {title}",
             "",
@@ -318,7 +326,7 @@ def split_error(err: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def offset_and_motion(published: Sequence[TrialResult], default: Sequence[TrialResult],
-                      test: Sequence[str]) -> str:  # fmt: skip
+                      test: Sequence[str], which: str = "the test trials") -> str:  # fmt: skip
     """The test trials' errors split into a constant offset and the motion's (Markdown).
 
     Per trial the error against the IMU splits into its mean over the trial (an offset:
@@ -355,10 +363,10 @@ def offset_and_motion(published: Sequence[TrialResult], default: Sequence[TrialR
         mostly = f"mostly by a constant offset in {a}, in the motion in {b}."
     return "\n".join(
         [
-            "Where the error is, on the test trials: each trial's error against the IMU "
+            f"Where the error is, on {which}: each trial's error against the IMU "
             "split into its mean over the trial (a constant offset: a mounting, a trim) and "
             "its RMS about that mean (the error of the motion; the two add in squares to "
-            "the RMSE), medians over the test trials:",
+            f"the RMSE), medians over {which}:",
             "",
             "| | offset roll [°] | offset pitch [°] | motion roll [°] | motion pitch [°] |",
             "| --- | ---: | ---: | ---: | ---: |",
@@ -393,7 +401,7 @@ def judgement_text(published: Sequence[TrialResult], chosen: Sequence[TrialResul
     """
     by_code = {r.code: r for r in chosen}
     kept = [c for c in test if c not in data.SOURCE_EXCLUDED]
-    pub, idt = _medians(published, kept), _medians(chosen, kept)
+    pub, idt = medians(published, kept), medians(chosen, kept)
     losses = [r.code for r in chosen if r.code in test and not beats_hold(r)]
     rows = [
         "| trial | set | the authors' judgement | roll / pitch RMSE [°] | beats `hold` |",
@@ -536,7 +544,7 @@ def _position_table(published: Sequence[TrialResult], identified: Sequence[Trial
 
 def _arm_matters(results: Sequence[TrialResult]) -> str:
     codes = [r.code for r in results]
-    m = _medians(results, codes)
+    m = medians(results, codes)
     diffs = [
         max(
             abs(r.metrics["roll_rmse_deg"] - r.baselines["dry_arm"]["roll_rmse_deg"]),
@@ -865,7 +873,7 @@ def trim_text(
         "| --- | ---: | ---: | ---: | ---: | ---: |",
     ]
     for name, results in rows.items():
-        te, tr = _medians(results, test), _medians(results, train)
+        te, tr = medians(results, test), medians(results, train)
         lines.append(
             f"| {name} | {fmt(te['roll_rmse_deg'])} | {fmt(te['pitch_rmse_deg'])} | "
             f"{te['beats_hold']} of {te['n']} | {fmt(te['position_rmse_m'], 3)} | "
@@ -911,6 +919,87 @@ def trim_text(
         ),
     ]
     return "\n".join(lines)
+
+
+def studysim_text(checks: Sequence[studysim.Check]) -> str:
+    """The section comparing hydroarm with the study's own simulations of the configuration."""
+    s = studysim.summary(checks)
+    pub, hold = s["published"], s["hold"]
+
+    def pair(d: dict, kind: str = "median", digits: int = 3) -> str:
+        roll, pitch = d[f"{kind}_roll_rmse_deg"], d[f"{kind}_pitch_rmse_deg"]
+        return f"{roll:.{digits}f} / {pitch:.{digits}f}"
+
+    lines = [
+        "## The published configuration against the study's own simulation",
+        "",
+        f"The study simulated {len(checks)} of its trials (the `_alt_` trials: not shipped as "
+        "measurements and used in no fit) with its own implementation of this configuration "
+        "in RigidBodyDynamics.jl (`src/julia-sim/MainPitchValidation.jl`) and saved them "
+        "(`data/sim_trajs/`, shipped as `data/hinsdale2023/study_sim/`). "
+        "`hydroarm validate hinsdale-sim` replays each with hydroarm's published "
+        "configuration: the study's simulated joints as the joint record, its simulated "
+        "state as the start, its simulated attitude as the IMU (`hydroarm.hinsdale.studysim`; "
+        "the arm's joint limits off, as the study's mechanism has none). Two implementations "
+        "of one model on the same input, two engines, no measurement:",
+        "",
+        studysim.table(checks).rstrip("\n"),
+        "",
+        "Medians (and worst) over the simulations, RMSE against the study's simulation:",
+        "",
+        "| configuration | roll / pitch, median [°] | roll / pitch, worst [°] |",
+        "| --- | ---: | ---: |",
+    ]
+    for name, d in s.items():
+        label = {
+            "published": "hydroarm, published configuration",
+            "hold": "`hold`: the study's vehicle's own motion from its start",
+            "dry_arm": "the same without the arm's hydrodynamics (`dry_arm`)",
+            "no_added_mass": "the same without any added mass (`no_added_mass`)",
+        }.get(name, name)
+        digits = 2 if name == "hold" else 3
+        lines.append(f"| {label} | {pair(d, digits=digits)} | {pair(d, 'max', digits)} |")
+    named = s[next(n for n in studysim.SENSITIVITY if "H1" in n)]
+    others = [n for n in studysim.SENSITIVITY if "H1" not in n]
+    lines += [
+        "",
+        f"hydroarm follows the study's simulated attitude within a median {pair(pub)}° "
+        f"(roll / pitch; worst {pair(pub, 'max')}°), while the simulated vehicle moves "
+        f"{pair(hold, digits=2)}° RMS from its start (median). With the damping as named instead "
+        f"(errata H1) the two part by {pair(named)}°"
+        + (
+            ": the study's simulation runs the damping as run, as H1 reads its code. "
+            if named["median_roll_rmse_deg"] + named["median_pitch_rmse_deg"]
+            > 5 * (pub["median_roll_rmse_deg"] + pub["median_pitch_rmse_deg"])
+            else ". "
+        )
+        + "Changes much smaller than the identification's (which scales the rotational "
+        "damping by about a tenth and raises the centre of buoyancy by millimetres) are "
+        "resolved: "
+        + ", ".join(
+            f"with the {n[0].lower() + n[1:]} the two part by {pair(s[n])}°" for n in others
+        )
+        + ". "
+        + (
+            "The arm's hydrodynamics bring the two closer"
+            if sum(s["dry_arm"][f"median_{k}_rmse_deg"] for k in ("roll", "pitch"))
+            > sum(pub[f"median_{k}_rmse_deg"] for k in ("roll", "pitch"))
+            else "The arm's hydrodynamics do not bring the two closer"
+        )
+        + f" (`dry_arm` {pair(s['dry_arm'])}°); without any added mass the two part by "
+        f"{pair(s['no_added_mass'])}°, so this check, like the pool's, hardly tests the "
+        "inertia of this slow vehicle. What is left, up to "
+        f"{pub['max_pitch_rmse_deg']:.2f}° RMS in pitch, includes a small static difference "
+        "at some arm poses (the figures of `validate hinsdale-sim`); its source is not "
+        "traced.",
+        "",
+        "So the published configuration's errors against the IMU above are the "
+        "configuration's, not hydroarm's reading of it: on the same input the study's own "
+        "implementation gives the same attitude within "
+        f"{max(pub['max_roll_rmse_deg'], pub['max_pitch_rmse_deg']):.2f}° RMS on every "
+        "simulation.",
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -967,6 +1056,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             + "\n"
         )
+    sims = studysim.shipped_folder()
+    text += "\n" + studysim_text(studysim.run(sims, studysim.available(sims)))
     with outputs.atomic_path(args.out) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return 0
