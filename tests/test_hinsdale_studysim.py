@@ -16,7 +16,7 @@ import pytest
 
 from hydroarm import cli
 from hydroarm.hinsdale import config, data, studysim
-from hydroarm.reports.hinsdale import studysim_text
+from hydroarm.reports.hinsdale import study_note, studysim_text
 from hydroarm.uvms.plant import roll_pitch_yaw
 
 SIMS = studysim.shipped_folder()
@@ -90,6 +90,8 @@ def test_the_published_configuration_reproduces_the_studys_own_simulation() -> N
         assert v[name]["pitch_rmse_deg"] > 2 * c.metrics["pitch_rmse_deg"], name
     text = studysim_text([c])
     assert "| _alt_009-1 |" in text and "runs the damping as run" in text
+    worst = max(c.metrics["roll_rmse_deg"], c.metrics["pitch_rmse_deg"])
+    assert f"within {worst:.2f}° RMS on each of its 1 saved" in study_note([c])
 
 
 def test_validate_hinsdale_sim_writes_its_outputs(tmp_path: Path, capsys) -> None:

@@ -117,13 +117,14 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
              params: Params, confidence: dict | None, fit_text: str,
              as_named: tuple[float, float] | None = None, *,
              attitude_only: Sequence[TrialResult] | None = None, heave: str = "",
-             hold: str = "", forced_test: Sequence[str] = ()) -> str:  # fmt: skip
+             hold: str = "", forced_test: Sequence[str] = (), study: str = "") -> str:  # fmt: skip
     """The text of docs/validation.md from the published and identified replays.
 
     ``identified``: the replays with the whole identified table (attitude and heave
     sets, ``validate --heave``); ``attitude_only``: with its attitude set alone
     (:func:`~hydroarm.hinsdale.config.attitude_set_only`, ``validate``'s default);
-    ``heave``: :func:`heave_text`; ``hold``: :func:`hold_mechanism`.
+    ``heave``: :func:`heave_text`; ``hold``: :func:`hold_mechanism`; ``study``:
+    :func:`study_note`.
     """
     test, train = data.TEST, data.TRAINING
     pub_test = medians(published, test)
@@ -234,6 +235,7 @@ def markdown(published: Sequence[TrialResult], identified: Sequence[TrialResult]
             f"{fmt(pub_test['floor_pitch'])} | | | |",
             "",
             *([note, ""] if (note := excluded_note(test)) else []),
+            *([study, ""] if study else []),
             offset_and_motion(published, default, test),
             "",
             "## Identified parameters",
@@ -921,6 +923,18 @@ def trim_text(
     return "\n".join(lines)
 
 
+def study_note(checks: Sequence[studysim.Check]) -> str:
+    """A sentence under the targets: how closely hydroarm reproduces the study's simulation."""
+    pub = studysim.summary(checks)["published"]
+    worst = max(pub["max_roll_rmse_deg"], pub["max_pitch_rmse_deg"])
+    return (
+        "The published configuration's errors are the configuration's own, not hydroarm's "
+        "reading of it: on the same input hydroarm follows the study's own simulation of "
+        f'it within {worst:.2f}° RMS on each of its {len(checks)} saved simulations ("The '
+        "published configuration against the study's own simulation\" below)."
+    )
+
+
 def studysim_text(checks: Sequence[studysim.Check]) -> str:
     """The section comparing hydroarm with the study's own simulations of the configuration."""
     s = studysim.summary(checks)
@@ -1040,6 +1054,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         extra["forced_test"] = [
             c for c in data.TEST if identify.start_speed(trials[c], p_pub) > fast
         ]
+    sims = studysim.shipped_folder()
+    checks = studysim.run(sims, studysim.available(sims))
+    extra["study"] = study_note(checks)
     text = markdown(published, identified, params, confidence, fit_text, as_named, **extra)
     trimmed_path = config.trimmed_path()
     if identified is not None and trimmed_path.is_file():
@@ -1056,8 +1073,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             + "\n"
         )
-    sims = studysim.shipped_folder()
-    text += "\n" + studysim_text(studysim.run(sims, studysim.available(sims)))
+    text += "\n" + studysim_text(checks)
     with outputs.atomic_path(args.out) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return 0
