@@ -18,7 +18,10 @@ every attitude, since all of them are vertical.
 
 Variants (the baselines of ``validate``): ``full``; ``dry_arm`` (the arm's added mass,
 drag and skin friction zero, its buoyancy kept); ``no_added_mass`` (no added mass on
-the vehicle or the links).
+the vehicle or the links). And :data:`STUDY_INERTIA`, for the study's own simulation:
+no added mass, every body given the study's inertia (its URDF's, which lumps added
+mass into the bodies; :mod:`hydroarm.hinsdale.urdf`) by a weightless welded child, the
+weights unchanged.
 """
 
 from __future__ import annotations
@@ -27,15 +30,19 @@ import dataclasses
 
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from hydroarm import arms, hydro, plant
-from hydroarm.hinsdale import config
+from hydroarm.hinsdale import config, urdf
 from hydroarm.hinsdale.config import Params, buoyancy
 from hydroarm.params import Water
 
 ARM_PREFIX = "arm/"
 VEHICLE = "vehicle"
 VARIANTS = ("full", "dry_arm", "no_added_mass")
+#: A variant for comparing with the study's own simulation (:mod:`hydroarm.hinsdale.studysim`):
+#: its inertias (:mod:`hydroarm.hinsdale.urdf`), no added mass, the same weights.
+STUDY_INERTIA = "study_inertia"
 #: Plant timestep [s] (RK4): within 0.005° of 1 ms on a 23 s trial (003-0), six times faster.
 TIMESTEP = 0.004
 #: The joint servo (:func:`servo_torque`): a critically damped PD of this natural
@@ -83,7 +90,7 @@ def vehicle_hydro(params: Params, variant: str) -> hydro.LinkHydro:
     damping = config.DAMPING_AS_RUN if params.damping == "as_run" else config.DAMPING_AS_NAMED
     force, _ = buoyancy(params)
     added = np.concatenate([config.ADDED_MASS, config.added_inertia()])
-    if variant == "no_added_mass":
+    if variant in ("no_added_mass", STUDY_INERTIA):
         added = np.zeros(6)
     return hydro.LinkHydro(
         added_mass=added,
@@ -104,7 +111,7 @@ def _arm_hydro(h: hydro.LinkHydro, params: Params, variant: str) -> hydro.LinkHy
         return dataclasses.replace(
             h, added_mass=np.zeros(6), skin_friction=zero, drag=zero, lift=zero
         )
-    if variant == "no_added_mass":
+    if variant in ("no_added_mass", STUDY_INERTIA):
         h = dataclasses.replace(h, added_mass=np.zeros(6))
     return dataclasses.replace(h, drag=params.link_drag * h.drag)
 
@@ -125,8 +132,10 @@ def build(
         backend: the passive callback (see :func:`hydroarm.plant.install_callback`).
     """
     params = Params() if params is None else params
-    if variant not in VARIANTS:
-        raise ValueError(f"unknown variant {variant!r}; choose one of {VARIANTS}")
+    if variant not in (*VARIANTS, STUDY_INERTIA):
+        raise ValueError(
+            f"unknown variant {variant!r}; choose one of {VARIANTS + (STUDY_INERTIA,)}"
+        )
     arm = arms.load("alpha5")
     fluid = water(params)
     spec = mujoco.MjSpec()
@@ -165,6 +174,9 @@ def build(
     )
     with plant.callback_suspended():
         model = spec.compile()
+        if variant == STUDY_INERTIA:
+            _add_study_inertia(spec, model)
+            model = spec.compile()
     plant.write_hydro_numeric(model, [], mode="paper", density=config.DENSITY, extra=records)
     plant.install_callback(backend=backend)
     joints = [model.joint(f"{ARM_PREFIX}{j}") for j in arm.joint_names]
@@ -176,6 +188,45 @@ def build(
         params=params,
         variant=variant,
     )
+
+
+def _add_study_inertia(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
+    """Give each body of :data:`hydroarm.hinsdale.urdf.BODIES` the study's inertia.
+
+    The weights stay the configuration's. Where the study's centre of mass is the body's
+    own (every body but the wrist, whose URDF link carries the jaw), the body takes the
+    study's mass and tensor and the extra mass is made weightless (``gravcomp`` = extra
+    / study mass). Otherwise a welded child carries the difference, weightless
+    (``gravcomp`` 1); it must be a rigid body's.
+
+    Raises:
+        ValueError: a difference that no rigid body has.
+    """
+    study = urdf.inertias()
+    for body, link in urdf.BODIES.items():
+        mine, theirs = urdf.own(model, body), study[link]
+        b = spec.body(body)
+        simple = mine.mass == float(model.body_mass[model.body(body).id])  # nothing welded
+        if simple and np.allclose(theirs.com, mine.com, rtol=0.0, atol=1e-12):
+            moments, axes = np.linalg.eigh(theirs.about_com)
+            if np.linalg.det(axes) < 0:
+                axes[:, 0] = -axes[:, 0]
+            b.mass, b.ipos = theirs.mass, theirs.com.tolist()
+            b.inertia = moments.tolist()
+            b.iquat = Rotation.from_matrix(axes).as_quat(scalar_first=True).tolist()
+            b.ialt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT  # the MJCF's euler dropped
+            b.explicitinertial = True
+            b.gravcomp = 1.0 - mine.mass / theirs.mass
+            continue
+        extra, change = urdf.physical(theirs - mine)
+        if change > 1e-9:
+            raise ValueError(f"{body}: the study's inertia less hydroarm's is no rigid body's")
+        child = b.add_body(name=f"{body}/study_inertia", pos=extra.com.tolist())
+        t = extra.about_com
+        child.mass, child.ipos = extra.mass, [0.0, 0.0, 0.0]
+        child.fullinertia = [t[0, 0], t[1, 1], t[2, 2], t[0, 1], t[0, 2], t[1, 2]]
+        child.explicitinertial = True
+        child.gravcomp = 1.0
 
 
 def servo_gains(p: Plant, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:

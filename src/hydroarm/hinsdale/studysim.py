@@ -125,10 +125,14 @@ def available(folder: str | Path) -> list[str]:
 def plants(params: Params | None = None) -> dict[str, model.Plant]:
     """The published configuration's plant and its variants, the arm's joint limits off.
 
+    The variants: :data:`~hydroarm.hinsdale.model.VARIANTS` and
+    :data:`~hydroarm.hinsdale.model.STUDY_INERTIA` (the study's own inertias).
+
     Args:
         params: the configuration (default: the published one).
     """
-    built = {v: model.build(params or Params(), v) for v in model.VARIANTS}
+    names = (*model.VARIANTS, model.STUDY_INERTIA)
+    built = {v: model.build(params or Params(), v) for v in names}
     for p in built.values():
         p.model.jnt_limited[:] = 0
     return built
@@ -143,8 +147,9 @@ class Check:
         replay: hydroarm's replay; its ``imu`` is the study's simulated roll, pitch.
         metrics: :data:`~hydroarm.hinsdale.replay.METRICS` of hydroarm's published
             configuration against the study's simulation (deg, m).
-        variants: ``dry_arm``, ``no_added_mass`` and each :data:`SENSITIVITY` entry →
-            its metrics against the study's simulation.
+        variants: ``dry_arm``, ``no_added_mass``, ``study_inertia`` (the study's own
+            inertias) and each :data:`SENSITIVITY` entry → its metrics against the
+            study's simulation.
         motion: how far the study's vehicle moves: the ``hold`` baseline's metrics
             (its initial attitude and position kept) against its simulation.
     """
@@ -160,9 +165,8 @@ def check(trial: data.Trial, built: dict[str, model.Plant],
           sensitivity: dict[str, model.Plant] | None = None) -> Check:  # fmt: skip
     """Replay one simulation with ``built`` (:func:`plants`) and ``sensitivity``'s plants."""
     r = replay.replay(trial, built["full"])
-    variants = {
-        v: replay.scores(replay.replay(trial, built[v])) for v in ("dry_arm", "no_added_mass")
-    }
+    names = ("dry_arm", "no_added_mass", model.STUDY_INERTIA)
+    variants = {v: replay.scores(replay.replay(trial, built[v])) for v in names}
     for name, p in (sensitivity or {}).items():
         variants[name] = replay.scores(replay.replay(trial, p))
     return Check(trial.code, r, replay.scores(r), variants, replay.hold_scores(r))

@@ -970,6 +970,7 @@ def studysim_text(checks: Sequence[studysim.Check]) -> str:
             "hold": "`hold`: the study's vehicle's own motion from its start",
             "dry_arm": "the same without the arm's hydrodynamics (`dry_arm`)",
             "no_added_mass": "the same without any added mass (`no_added_mass`)",
+            model.STUDY_INERTIA: "the same with the study's own inertias (`study_inertia`)",
         }.get(name, name)
         digits = 2 if name == "hold" else 3
         lines.append(f"| {label} | {pair(d, digits=digits)} | {pair(d, 'max', digits)} |")
@@ -1001,11 +1002,19 @@ def studysim_text(checks: Sequence[studysim.Check]) -> str:
             else "The arm's hydrodynamics do not bring the two closer"
         )
         + f" (`dry_arm` {pair(s['dry_arm'])}°); without any added mass the two part by "
-        f"{pair(s['no_added_mass'])}°, so this check, like the pool's, hardly tests the "
-        "inertia of this slow vehicle. What is left, up to "
-        f"{pub['max_pitch_rmse_deg']:.2f}° RMS in pitch, includes a small static difference "
-        "at some arm poses (the figures of `validate hinsdale-sim`); its source is not "
-        "traced.",
+        f"{pair(s['no_added_mass'])}°. The study's dynamics take each body's mass and "
+        "inertia from its URDF, which lumps added mass into the bodies (errata H4: 25.14 "
+        "kg for the vehicle's 14.24), where hydroarm keeps the rigid bodies of the "
+        "configuration's files and adds its own added masses; given the study's inertias "
+        "instead (`hydroarm.hinsdale.urdf`, the weights unchanged, no added mass), "
+        f"hydroarm follows the study within {pair(s[model.STUDY_INERTIA], digits=4)}° "
+        f"(worst {pair(s[model.STUDY_INERTIA], 'max', 4)}°)"
+        + (
+            ": what is left with the published configuration is that difference in the added mass."
+            if max(s[model.STUDY_INERTIA][f"max_{k}_rmse_deg"] for k in ("roll", "pitch"))
+            < 0.5 * max(pub[f"max_{k}_rmse_deg"] for k in ("roll", "pitch"))
+            else "."
+        ),
         "",
         "So the published configuration's errors against the IMU above are the "
         "configuration's, not hydroarm's reading of it: on the same input the study's own "
