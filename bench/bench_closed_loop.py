@@ -233,6 +233,42 @@ def bare_plant_run(exp: taskfile.Experiment, motor_commands: np.ndarray) -> Call
     return run
 
 
+def breakdown(clocks: list[Clock], periods: int, t_bare: float) -> tuple[list[str], dict]:
+    """(c): the table of the least disturbed instrumented run (warm-up out), its parts [s]."""
+    clock = min(clocks[1:] or clocks, key=lambda c: c.total["episode"]).total
+    parts = {k: clock.get(k, 0.0) for k in ("observer", "policy", "plant", "task", "build")}
+    parts["controller"] = clock.get("controller", 0.0)
+    parts["episode"] = t_inst = clock["episode"]
+    parts["rest"] = t_inst - sum(
+        parts[k] for k in ("policy", "plant", "task", "build", "controller")
+    )
+
+    def row(name: str, seconds: float) -> str:
+        return (
+            f"| {name} | {seconds * 1e3:.1f} | {seconds / periods * 1e3:.3f} "
+            f"| {100 * seconds / t_inst:.1f} % |"
+        )
+
+    rows = [
+        "| part | total [ms] | per control period [ms] | share |",
+        "|---|---:|---:|---:|",
+        row("policy: observer (correction, model integration)", parts["observer"]),
+        row("policy: control law (3.2), adaptation, drive", parts["policy"] - parts["observer"]),
+        row("plant stepping (`mj_step` in chunks, recording)", parts["plant"]),
+        row("task: driver, sensor, reference, reward", parts["task"]),
+        row("environment build (plant compile, path check)", parts["build"]),
+        row("controller build (its MuJoCo model, gains)", parts["controller"]),
+        row("rest: dm_control loop, bookkeeping, records", parts["rest"]),
+        f"| **episode** | {t_inst * 1e3:.1f} | {t_inst / periods * 1e3:.3f} | 100 % |",
+        "",
+        f"The plant inside the episode costs {parts['plant'] / t_bare:.2f}× the bare "
+        "`mj_step` loop (the recording's chunks and row copies); the policy alone is "
+        f"{parts['policy'] / t_bare:.1f}× the bare plant, its observer "
+        f"{parts['observer'] / t_bare:.1f}×.",
+    ]
+    return rows, parts
+
+
 def main() -> int:
     """Run the benchmark, print the figures and update docs/performance.md."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -275,6 +311,7 @@ def main() -> int:
         alpha_runs[f"bare_alpha{k}"] = bare_plant_run(exp_a, ep_a.motor_command)
         alpha_runs[f"replay_alpha{k}"] = replay_run(exp_a, ep_a)
     clocks: list[Clock] = []
+    clocks_alpha: list[Clock] = []
     samples = interleaved_samples(
         {
             **alpha_runs,
@@ -287,6 +324,7 @@ def main() -> int:
             "episode_analytic": episode_run(analytic),
             "episode_pid": episode_run(exp, controllers.PID),
             "instrumented": instrumented_run(exp, clocks),
+            "instrumented_alpha0": instrumented_run(alpha[0], clocks_alpha),
         },
         repeats,
     )
@@ -334,25 +372,14 @@ def main() -> int:
         )
     t_ep, t_bare = best["episode"], best["bare"]
     t_analytic, t_pid = best["episode_analytic"], best["episode_pid"]
-    # the breakdown of the least disturbed instrumented run (warm-up excluded)
-    clock = min(clocks[1:], key=lambda c: c.total["episode"]).total
-    t_inst = clock["episode"]
-    t_obs = clock.get("observer", 0.0)
-    t_policy = clock.get("policy", 0.0)
-    t_plant = clock.get("plant", 0.0)
-    t_task = clock.get("task", 0.0)
-    t_build = clock.get("build", 0.0)
-    t_controller = clock.get("controller", 0.0)
-    t_rest = t_inst - t_policy - t_plant - t_task - t_build - t_controller
+    table_c, parts = breakdown(clocks, periods, t_bare)
+    t_inst, t_obs, t_policy = parts["episode"], parts["observer"], parts["policy"]
+    t_plant, t_task, t_build, t_rest = parts["plant"], parts["task"], parts["build"], parts["rest"]
+    periods_a = round(alpha[0].env.duration / alpha[0].env.control_period)
+    table_c_alpha, _ = breakdown(clocks_alpha, periods_a, best["bare_alpha0"])
     ratio = t_ep / t_bare
     ratio_loop = (t_ep - t_build) / t_bare
     rtf = env.duration / t_ep
-
-    def row(name: str, seconds: float) -> str:
-        return (
-            f"| {name} | {seconds * 1e3:.1f} | {seconds / periods * 1e3:.3f} "
-            f"| {100 * seconds / t_inst:.1f} % |"
-        )
 
     lines = [
         f"Task `tasks/line_ideal.toml`: {env.duration:g} s, plant step {env.timestep * 1e3:g} ms "
@@ -423,20 +450,15 @@ def main() -> int:
         "",
         "### (c) Where the episode's time goes (instrumented run)",
         "",
-        "| part | total [ms] | per control period [ms] | share |",
-        "|---|---:|---:|---:|",
-        row("policy: observer (correction, model integration)", t_obs),
-        row("policy: control law (3.2), adaptation, drive", t_policy - t_obs),
-        row("plant stepping (`mj_step` in chunks, recording)", t_plant),
-        row("task: driver, sensor, reference, reward", t_task),
-        row("environment build (plant compile, path check)", t_build),
-        row("controller build (its MuJoCo model, gains)", t_controller),
-        row("rest: dm_control loop, bookkeeping, records", t_rest),
-        f"| **episode** | {t_inst * 1e3:.1f} | {t_inst / periods * 1e3:.3f} | 100 % |",
+        f"`tasks/line_ideal.toml` ({periods} control periods of {env.control_period * 1e3:g} ms):",
         "",
-        f"The plant inside the episode costs {t_plant / t_bare:.2f}× the bare `mj_step` "
-        f"loop (the recording's chunks and row copies); the policy alone is "
-        f"{t_policy / t_bare:.1f}× the bare plant.",
+        *table_c,
+        "",
+        f"`{ALPHA[0].relative_to(ROOT).as_posix()}` ({periods_a} control periods of "
+        f"{alpha[0].env.control_period * 1e3:g} ms, {alpha[0].env.timestep * 1e3:g} ms plant "
+        "steps):",
+        "",
+        *table_c_alpha,
     ]
     ratios = [
         f"episode / bare plant (a)/(b): {ratio:.2f} (target <= {TARGET:g}: "
