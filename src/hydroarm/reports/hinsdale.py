@@ -12,6 +12,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from tqdm import tqdm
 
 from hydroarm import outputs
 from hydroarm.hinsdale import config, data, identify, model, replay, studysim
@@ -1032,7 +1033,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--figures", default=None, help="also write the outputs here")
     args = parser.parse_args(argv)
     folder = data.shipped_folder()
-    published = validate(folder, data.SHIPPED, Params())
+
+    def replays(what: str, params: Params) -> list[TrialResult]:
+        with tqdm(total=len(data.SHIPPED), desc=what, unit="trial") as bar:
+            return validate(folder, data.SHIPPED, params, progress=lambda _: bar.update())
+
+    published = replays("published", Params())
     identified = None
     params, confidence, fit_text = Params(), None, ""
     path = config.identified_path()
@@ -1040,7 +1046,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         params = config.read_params(path)
         confidence = identify.read_confidence(path)
         fit_text = identify.read_summary(path)
-        identified = validate(folder, data.SHIPPED, params)
+        identified = replays("identified, both sets", params)
     fit = identify.read_fit(path) if identified is not None else None
     if args.figures:
         write_outputs(identified or published, params, args.figures, str(folder), fit)
@@ -1048,7 +1054,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     as_named = identify.median_rmse([trials[c] for c in data.TEST], Params(damping="as_named"))
     extra = {}
     if identified is not None:
-        att_results = validate(folder, data.SHIPPED, config.attitude_set_only(params))
+        att_results = replays("identified, attitude set", config.attitude_set_only(params))
         extra["attitude_only"] = att_results
         if any(getattr(params, n) != getattr(Params(), n) for n in config.HEAVE):
             facts = heave_facts(params, [trials[c] for c in data.TRAINING],
@@ -1064,7 +1070,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             c for c in data.TEST if identify.start_speed(trials[c], p_pub) > fast
         ]
     sims = studysim.shipped_folder()
-    checks = studysim.run(sims, studysim.available(sims))
+    codes = studysim.available(sims)
+    with tqdm(total=len(codes), desc="the study's simulations", unit="trial") as bar:
+        checks = studysim.run(sims, codes, progress=lambda _: bar.update())
     extra["study"] = study_note(checks)
     text = markdown(published, identified, params, confidence, fit_text, as_named, **extra)
     trimmed_path = config.trimmed_path()
@@ -1074,8 +1082,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             "\n"
             + trim_text(
                 extra["attitude_only"],
-                validate(folder, data.SHIPPED, trim_params),
-                validate(folder, data.SHIPPED, Params(trim=True)),
+                replays("identified with the trim", trim_params),
+                replays("published with the trim", Params(trim=True)),
                 trim_params,
                 identify.read_confidence(trimmed_path),
                 identify.read_summary(trimmed_path),
