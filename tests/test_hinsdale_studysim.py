@@ -168,6 +168,11 @@ def test_the_study_urdf_reads_as_mujocos_own_urdf_import(tmp_path: Path) -> None
             np.testing.assert_allclose(got.com, ref.com, atol=1e-12, err_msg=link)
             np.testing.assert_allclose(got.about_com, ref.about_com, atol=1e-12, err_msg=link)
     assert ours["r5m_wrist_link"].mass == pytest.approx(0.559 + 0.01 + 0.05 + 0.05)
+    # a difference of two bodies is not always a body: the check that guards it
+    rod = urdf.Inertia.at_com(1.0, np.zeros(3), np.diag([1e-3, 1e-3, 0.0]))
+    assert urdf.is_rigid(rod) and not urdf.is_rigid(rod - urdf.Inertia.at_com(
+        0.5, np.zeros(3), np.diag([0.0, 0.0, 1e-4])))  # fmt: skip
+    assert not urdf.is_rigid(urdf.Inertia.at_com(1.0, np.zeros(3), np.diag([1e-3, 1e-3, 3e-3])))
     assert ours["vehicle_frame"].mass == 25.14
 
 

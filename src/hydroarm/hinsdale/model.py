@@ -206,8 +206,7 @@ def _add_study_inertia(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
     for body, link in urdf.BODIES.items():
         mine, theirs = urdf.own(model, body), study[link]
         b = spec.body(body)
-        simple = mine.mass == float(model.body_mass[model.body(body).id])  # nothing welded
-        if simple and np.allclose(theirs.com, mine.com, rtol=0.0, atol=1e-12):
+        if not urdf.welded(model, body) and np.allclose(theirs.com, mine.com, atol=1e-12):
             moments, axes = np.linalg.eigh(theirs.about_com)
             if np.linalg.det(axes) < 0:
                 axes[:, 0] = -axes[:, 0]
@@ -218,8 +217,8 @@ def _add_study_inertia(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
             b.explicitinertial = True
             b.gravcomp = 1.0 - mine.mass / theirs.mass
             continue
-        extra, change = urdf.physical(theirs - mine)
-        if change > 1e-9:
+        extra = theirs - mine
+        if not urdf.is_rigid(extra):
             raise ValueError(f"{body}: the study's inertia less hydroarm's is no rigid body's")
         child = b.add_body(name=f"{body}/study_inertia", pos=extra.com.tolist())
         t = extra.about_com

@@ -204,18 +204,25 @@ def of_body(m: mujoco.MjModel, body: int) -> Inertia:
     )
 
 
-def physical(inertia: Inertia) -> tuple[Inertia, float]:
-    """The nearest physical inertia: its tensor about the centre made a rigid body's.
+def is_rigid(inertia: Inertia) -> bool:
+    """Whether ``inertia`` is a rigid body's.
 
-    The principal moments clipped at zero and the triangle inequality (the two smaller
-    sum to at least the largest) restored by raising the smallest. Returns it and the
-    largest change of a principal moment [kg·m²].
+    Positive mass; principal moments not negative, the two smaller summing to at least
+    the largest.
     """
-    w, v = np.linalg.eigh(inertia.about_com)
-    fixed = np.maximum(w, 0.0)
-    fixed[0] = max(fixed[0], fixed[2] - fixed[1] + 1e-12)
-    tensor = v @ np.diag(fixed) @ v.T
-    return Inertia.at_com(inertia.mass, inertia.com, tensor), float(np.max(np.abs(fixed - w)))
+    w = np.linalg.eigvalsh(inertia.about_com)
+    return inertia.mass > 0.0 and w[0] >= 0.0 and w[0] + w[1] >= w[2]
+
+
+def welded(m: mujoco.MjModel, body: str) -> list[int]:
+    """The bodies of ``m`` welded to ``body`` (no dofs) that :data:`BODIES` does not name."""
+    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
+    return [
+        c
+        for c in range(m.nbody)
+        if c != b and m.body_parentid[c] == b and m.body_dofnum[c] == 0
+        and mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, c) not in BODIES
+    ]  # fmt: skip
 
 
 def own(m: mujoco.MjModel, body: str) -> Inertia:
@@ -224,13 +231,9 @@ def own(m: mujoco.MjModel, body: str) -> Inertia:
     The bodies welded to it that :data:`BODIES` does not name count with it (the arm's
     jaw: the URDF's wrist carries its jaw).
     """
-    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
-    out = of_body(m, b)
-    for child in range(m.nbody):
-        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, child)
-        welded = child != b and m.body_parentid[child] == b and m.body_dofnum[child] == 0
-        if welded and name not in BODIES:
-            rot = np.zeros(9)
-            mujoco.mju_quat2Mat(rot, m.body_quat[child])
-            out = out + of_body(m, child).moved(rot.reshape(3, 3), m.body_pos[child])
+    out = of_body(m, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body))
+    for child in welded(m, body):
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, m.body_quat[child])
+        out = out + of_body(m, child).moved(rot.reshape(3, 3), m.body_pos[child])
     return out

@@ -59,9 +59,7 @@ def markdown(
             f"{fmt(idt['floor_pitch'])} | | |",
         ]
     losses = [r.code for r in default if not beats_hold(r)]
-    judged = [
-        f"{c} ({words})" for c in codes if (words := data.source_judgement(c))
-    ]  # fmt: skip
+    judged = [f"{c} ({words})" for c in codes if (words := data.source_judgement(c))]
     fitted = ", ".join(f"`{f}` {getattr(params, f):.4g}" for f in config.FITTED)
     lines = [
         "# The Hinsdale 2023 trials not shipped: an independent check",
