@@ -66,6 +66,7 @@ VALUES: dict[str, Any] = {
     "controller.observer_gains": "table2",
     "controller.kalman_velocity_noise": 0.5,  # the default 0 × 1.5 is no change
     "controller.command_filter": 2.0,  # issue 19 (cmdfilter): the default 0 × 1.5 is 0
+    "controller.prediction": "frozen",
     "arm.model": "alpha5",  # on a line both arms reach (CONTEXT)
     "arm.tool_site": "tool_centre",  # a site no shipped arm has: refused by name
     "controller.gains": "design",
@@ -100,6 +101,14 @@ CONTEXT: dict[str, dict[str, Any]] = {
     "observer.L_D": {"controller.observer_gains": "table2"},
     # the Alpha-class arm on a line inside both arms' workspaces
     "arm.model": {
+        "task.line.start": [0.20, -0.10, 0.68],
+        "task.line.end": [0.24, 0.10, 0.60],
+        "task.initial_error": [0.02, 0.02, 0.02],
+    },
+    # the native period runs an MJCF arm's controller (the paper arm's runs in Python):
+    # the same episode to rounding, not bit for bit (tests/test_native_controller.py)
+    "controller.native": {
+        "arm.model": "alpha5",
         "task.line.start": [0.20, -0.10, 0.68],
         "task.line.end": [0.24, 0.10, 0.60],
         "task.initial_error": [0.02, 0.02, 0.02],

@@ -150,6 +150,7 @@ def _changed_everywhere() -> Experiment:
         payload_time_constant=2.0,
         payload_known=True,
         predict_law=False,
+        native=False,
     )
     return Experiment(
         env=env,
@@ -187,8 +188,14 @@ def test_dumps_then_parse_round_trips_every_knob() -> None:
     changed, base = _leaves(exp), _leaves(default)
     # (a knob that is None by default and set here has leaves the default lacks)
     # (the command filter needs the predictor observer, this experiment has the PD
-    # one: the filter's round trip is tests/test_command_filter.py's; issue 19 cmdfilter)
-    fixed = ("source", "options.command_filter", "options.command_filter_order")
+    # one: the filter's round trip is tests/test_command_filter.py's; issue 19 cmdfilter;
+    # so does the "frozen" prediction: tests/test_native_controller.py's)
+    fixed = (
+        "source",
+        "options.command_filter",
+        "options.command_filter_order",
+        "options.prediction",
+    )
     same = [k for k in changed if k not in fixed and k in base and changed[k] == base[k]]
     assert not same, f"the round-trip experiment should change these knobs too: {same}"
     text = taskfile.dumps(exp)

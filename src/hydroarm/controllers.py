@@ -48,19 +48,22 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
 
-from hydroarm import trajectories
+from hydroarm import native, native_controller, trajectories
 from hydroarm._checks import clip, vector
 from hydroarm.adaptation import PayloadAdaptation, PayloadEstimator
 from hydroarm.arms.dynamics import ArmDynamics
 from hydroarm.drive import CommandFilter, DriveModel
 from hydroarm.dynamics import AnalyticModel
+from hydroarm.native_controller import LawSettings, NativePeriod, unsupported
 from hydroarm.observer import (
     INTEGRATORS,
+    PREDICTIONS,
     Diag,
     GainsMixin,
     Integrator,
     ObserverGains,
     PDObserver,
+    Prediction,
     PredictorObserver,
     SampledGains,
     bandwidth_gains,
@@ -159,6 +162,27 @@ def _observation(
     )
 
 
+class _Synced:
+    """A controller attribute that is brought up to date from the native period when read.
+
+    Stored as ``_<name>``; reading it while the native period leads (``_stale``)
+    first copies the period's state into the objects (``_sync``).
+    """
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = "_" + name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            return self
+        if obj._stale:
+            obj._sync()
+        return getattr(obj, self.slot)
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        setattr(obj, self.slot, value)
+
+
 class ObserverController:
     """What both controllers share: observer, drive, torque limit, sample timing.
 
@@ -193,6 +217,10 @@ class ObserverController:
         command_filter: with ``predictor``: the low-pass on the clipped command
             (:class:`~hydroarm.drive.CommandFilter`), or None; the predictor is told
             the filtered command, the one the drive gets.
+        native: run each period in C (:mod:`hydroarm.native_controller`) where it
+            applies (:attr:`native_reason` says why not); the objects' state
+            (``predictor``, ``payload``, ``model``) is brought up to date whenever
+            they are read.
     """
 
     def __init__(
@@ -213,7 +241,13 @@ class ObserverController:
         payload: PayloadEstimator | None = None,
         predict_law: bool = False,
         command_filter: CommandFilter | None = None,
+        native: bool = False,
     ) -> None:
+        self._stale = False  # the native period holds a newer state than the objects
+        self._native: NativePeriod | None = None
+        self._native_period: NativePeriod | None = None
+        self._native_loaded = False
+        self.native = bool(native)
         if observer_init not in OBSERVER_INITS:
             raise ParameterError(
                 f"observer_init must be one of {OBSERVER_INITS}, got {observer_init!r}"
@@ -236,21 +270,21 @@ class ObserverController:
         if predictor is None and command_filter is not None:
             raise ParameterError("the command filter needs the predictor observer")
         self.command_filter = command_filter
-        self.model = model
+        self._model = model
         self._nominal_arm = model.arm
         self._nominal_model = model
         self.torque_limit = limit
         self.period = float(period)
-        self.predictor = predictor
+        self._predictor = predictor
         self.invert_lag = bool(invert_lag)
         self.predict_law = bool(predict_law)
-        self.payload = payload
-        self.observer: PDObserver | PredictorObserver
+        self._payload = payload
+        self._observer: PDObserver | PredictorObserver
         if predictor is not None:
-            self.observer = predictor
+            self._observer = predictor
             predictor.set_model(model)
         else:
-            self.observer = PDObserver(
+            self._observer = PDObserver(
                 model,
                 observer_gains,
                 period=period,
@@ -265,7 +299,110 @@ class ObserverController:
         self._ready = False
         self._estimate = (np.zeros(n), np.zeros(n))
 
+    # the objects the native period keeps up to date when read: the predictor observer
+    # (None: the PD observer serves), the observer the law uses, the payload estimator
+    # (or None) and the model observer and law carry now (its payload the estimate's)
+    predictor: PredictorObserver | None = _Synced()  # type: ignore[assignment]
+    observer: PDObserver | PredictorObserver = _Synced()  # type: ignore[assignment]
+    payload: PayloadEstimator | None = _Synced()  # type: ignore[assignment]
+    model: Any = _Synced()
+
+    @property
+    def native_reason(self) -> str | None:
+        """Why the periods run in Python (None: they run in C), known after :meth:`reset`."""
+        if self._native is not None:
+            return None
+        if not self.native:
+            return "native is off"
+        reason = unsupported(self._predictor, self._model, command_filter=self.command_filter)
+        if reason is None and native_controller.library() is None:
+            return f"the native library is unavailable ({native.unavailable_reason()})"
+        return reason
+
+    def _law_settings(self) -> LawSettings:
+        """The law's part of the period, for the native period (each controller's own)."""
+        raise NotImplementedError
+
+    def _bind_native(self) -> None:
+        """Use the native period from this reset on, where it applies."""
+        self._native = None
+        if not self.native:
+            return
+        if unsupported(self._predictor, self._model, command_filter=self.command_filter):
+            return
+        if self._native_period is None:
+            lib = native_controller.library()
+            if lib is None:
+                return
+            assert self._predictor is not None
+            self._native_period = NativePeriod(
+                self._law_settings(),
+                self._predictor,
+                self._payload,
+                self._nominal_arm if self._payload is not None else None,
+                lib,
+            )
+        self._native = self._native_period
+        self._native_loaded = False
+
+    def _native_load(self) -> None:
+        """The native period takes the objects' state (after a reset or a read)."""
+        assert self._native is not None and self._predictor is not None
+        self._native.load(
+            self._predictor.snapshot(),
+            mass=self._payload.mass if self._payload is not None else 0.0,
+            integral=self._native_integral(),
+        )
+        self._native_loaded = True
+
+    def _native_integral(self) -> np.ndarray:
+        return np.zeros(self.n)
+
+    def _sync(self) -> None:
+        """Bring the objects up to date from the native period; they lead from now on."""
+        native_period = self._native
+        assert native_period is not None and self._predictor is not None
+        self._stale = False
+        self._predictor.restore(native_period.state())
+        if self._payload is not None:
+            self._payload.mass = native_period.mass
+            self._use_payload(native_period.mass)
+        self._saturated = native_period.saturated
+        self._estimate = native_period.estimate
+        self._native_store()
+        self._native_loaded = False
+
+    def _native_store(self) -> None:
+        """The controller's own state from the native period (the PID's integral)."""
+
+    def _native_call(self, obs: Mapping[str, Any]) -> np.ndarray:
+        """One period in C (see :mod:`hydroarm.native_controller`)."""
+        if self._stale is False and not self._native_loaded:
+            self._native_load()
+        native_period = self._native
+        assert native_period is not None
+        t = obs["time"]
+        if self._last_time is not None:
+            dt = t - self._last_time
+            if abs(dt - self.period) > 1e-6 * max(1.0, self.period):
+                raise ValueError(
+                    f"controller called {dt:.6g} s after the previous sample; "
+                    f"it must be called every period = {self.period:.6g} s"
+                )
+        try:
+            command = native_period.step(
+                obs["joint_pos"], obs["q_ref"], obs["qd_ref"], obs["qdd_ref"]
+            )
+        except (ValueError, KeyError):
+            _observation(obs, self.n)  # names what is wrong with the observation
+            raise
+        self._last_time = float(t)
+        self._stale = True
+        return command
+
     def _start(self, obs: Mapping[str, Any]) -> None:
+        if self._stale:
+            self._sync()
         _, q_meas, q_ref, _, _ = _observation(obs, self.n)
         if self.payload is not None:
             self.payload.reset()
@@ -277,6 +414,7 @@ class ObserverController:
         if self.command_filter is not None:
             self.command_filter.reset()
         self._ready = True
+        self._bind_native()
 
     def _use_payload(self, mass: float) -> None:
         if not isinstance(self.model, AnalyticModel):  # any arm's model (ArmDynamics)
@@ -294,9 +432,11 @@ class ObserverController:
     @property
     def payload_estimate(self) -> float:
         """The payload mass the controller's model carries now [kg] (nan without adaptation)."""
-        if self.payload is None:
+        if self._payload is None:
             return float("nan")
-        return self.payload.mass
+        if self._stale:
+            return self._native.mass  # type: ignore[union-attr]
+        return self._payload.mass
 
     def _step_in(self, obs: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not self._ready:
@@ -368,11 +508,15 @@ class ObserverController:
     @property
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         """The observer's (q̂ [rad], q̂̇ [rad/s]), each (3,), used by the last command."""
+        if self._stale:
+            return self._native.estimate  # type: ignore[union-attr]
         return self._estimate
 
     @property
     def saturated(self) -> np.ndarray:
         """Which joints' last command (3,) bool was clipped to the torque limit."""
+        if self._stale:
+            return self._native.saturated  # type: ignore[union-attr]
         return self._saturated.copy()
 
 
@@ -417,6 +561,8 @@ class MRCController(ObserverController):
 
     def __call__(self, obs: Mapping[str, Any]) -> np.ndarray:
         """Joint torque command (3,) [N·m] for this sample, clipped to the limit."""
+        if self._native is not None:
+            return self._native_call(obs)
         q_ref, qd_ref, qdd_ref = self._step_in(obs)
         q_hat, qd_hat = self._estimate
         M, bias = self._model_terms()
@@ -424,6 +570,19 @@ class MRCController(ObserverController):
         if self.predict_law and self.predictor is not None:
             tau = self._law_ahead(tau, M, q_ref, qd_ref, qdd_ref)
         return self._step_out(tau)
+
+    def _law_settings(self) -> LawSettings:
+        return LawSettings(
+            law="mrc",
+            period=self.period,
+            K_P=self._KP,
+            K_D=self._KD,
+            K_I=np.zeros(self.n),
+            torque_limit=self.torque_limit,
+            invert_lag=self.invert_lag,
+            predict_law=self.predict_law,
+            anti_windup=False,
+        )
 
     def _law(
         self,
@@ -540,10 +699,34 @@ class PIDController(ObserverController):
     @property
     def integral(self) -> np.ndarray:
         """∫q̃ dt (3,) [rad·s] so far."""
+        if self._stale:
+            self._sync()
         return self._integral.copy()
+
+    def _law_settings(self) -> LawSettings:
+        return LawSettings(
+            law="pid",
+            period=self.period,
+            K_P=self._KP,
+            K_D=self._KD,
+            K_I=self._KI,
+            torque_limit=self.torque_limit,
+            invert_lag=self.invert_lag,
+            predict_law=False,
+            anti_windup=self.anti_windup,
+        )
+
+    def _native_integral(self) -> np.ndarray:
+        return self._integral
+
+    def _native_store(self) -> None:
+        assert self._native is not None
+        self._integral = self._native.integral
 
     def __call__(self, obs: Mapping[str, Any]) -> np.ndarray:
         """Joint torque command (3,) [N·m] for this sample, clipped to the limit."""
+        if self._native is not None:
+            return self._native_call(obs)
         q_ref, qd_ref, _ = self._step_in(obs)
         q_hat, qd_hat = self._estimate
         if self.payload is not None:
@@ -573,7 +756,14 @@ class ControllerOptions:
             the actuator's nominal first-order lag.
         compensate_sensor_delay: if True, each measurement is compared with the
             estimate at the instant it was taken (the sensor's nominal latency).
-        substeps: RK4 steps of the observer per control period.
+        substeps: RK4 steps of the observer per control period ("rk4" prediction).
+        prediction: how the predictor observer predicts a period: "rk4" (the
+            default: ``substeps`` RK4 steps of the model, the exact prediction the
+            loop's analysis assumes) or "frozen" (one step with M and b held at the
+            period's start and the drive's lag exact,
+            :meth:`~hydroarm.observer.PredictorObserver.frozen_step`: a fifth of
+            the model evaluations of one RK4 step; analysed as run by
+            :func:`hydroarm.stability.frozen_model`).
         pid_anti_windup: conditional integration in the PID.
         observer_init: where the estimate starts, "measurement" or "reference".
         observer_integrator: where the controller's model is evaluated: "mujoco" (the
@@ -617,12 +807,17 @@ class ControllerOptions:
             ahead, where the lag-inverting drive reaches its torque
             (:meth:`MRCController._law_ahead`); widens the plant inertia and lag the
             loop tolerates (``hydroarm.stability``).
+        native: run the controller's period in C where it applies (the predictor
+            observer on MuJoCo, an MJCF arm, no command filter:
+            :mod:`hydroarm.native_controller`), else in Python; the two agree to
+            rounding (tested over whole episodes). No effect on the paper arm.
     """
 
     structure: Structure = "reference"
     model_actuator_lag: bool = True
     compensate_sensor_delay: bool = True
     substeps: int = 5
+    prediction: Prediction = "rk4"
     pid_anti_windup: bool = False
     observer_init: ObserverInit = "measurement"
     observer_integrator: Integrator = "mujoco"
@@ -639,6 +834,7 @@ class ControllerOptions:
     payload_time_constant: float = 0.3
     payload_known: bool = False
     predict_law: bool = True
+    native: bool = True
 
     @classmethod
     def paper(cls) -> ControllerOptions:
@@ -709,6 +905,12 @@ class ControllerOptions:
                 f"observer_integrator must be one of {INTEGRATORS}, "
                 f"got {self.observer_integrator!r}"
             )
+        if self.prediction not in PREDICTIONS:
+            raise ParameterError(
+                f"prediction must be one of {PREDICTIONS}, got {self.prediction!r}"
+            )
+        if self.prediction == "frozen" and self.observer != "predictor":
+            raise ParameterError('prediction = "frozen" needs observer = "predictor"')
 
 
 # --- the registry -------------------------------------------------------------------
@@ -966,6 +1168,7 @@ def observer_options(exp: Experiment, model: AnalyticModel) -> dict[str, Any]:
         structure=opt.structure,
         observer_init=opt.observer_init,
         observer_integrator=opt.observer_integrator,
+        native=opt.native,
         actuator_lag=env.actuator.time_constant if opt.model_actuator_lag else 0.0,
         measurement_delay=delay,
     )
@@ -981,6 +1184,7 @@ def observer_options(exp: Experiment, model: AnalyticModel) -> dict[str, Any]:
             substeps=opt.substeps,
             measurement_delay=delay,
             integrator=opt.observer_integrator,
+            prediction=opt.prediction,
         )
         common["invert_lag"] = opt.invert_actuator_lag
         common["predict_law"] = opt.predict_law

@@ -2,7 +2,9 @@
 
 ``native/hydro_passive.c`` is a line-by-line C translation of
 :func:`hydroarm.plant.passive_python` (the readable reference; the tests hold the two to
-rounding). It is compiled on first use with the C compiler (``$CC``, else ``cc`` or
+rounding). The library also holds ``native/controller.c``, the working design's
+controller period (bound by :mod:`hydroarm.native_controller`, held to the Python
+controllers by the tests). It is compiled on first use with the C compiler (``$CC``, else ``cc`` or
 ``gcc``) against the headers and ``libmujoco`` shipped in the installed ``mujoco`` wheel,
 into a cache folder, named by a hash of the source, the mujoco version and library
 path (the source key) and one of the compiler command
@@ -53,7 +55,16 @@ from pathlib import Path
 import mujoco
 
 SOURCE = Path(__file__).resolve().parent / "native" / "hydro_passive.c"
+#: the other C sources of the library, next to :data:`SOURCE`
+OTHER_SOURCES = ("controller.c",)
 LIBRARY_STEM = "hydro_passive"
+
+
+def sources() -> tuple[Path, ...]:
+    """Every C source of the library: :data:`SOURCE` and :data:`OTHER_SOURCES` beside it."""
+    return (SOURCE, *(SOURCE.parent / name for name in OTHER_SOURCES))
+
+
 #: -O3: the Alpha-class arm's plant step 3-7 % faster than with -O2 (docs/performance.md),
 #: the same results bit for bit (no -ffast-math: nothing reassociated); -ffp-contract=off:
 #: no compiler fuses a multiply and an add that the Python reference rounds apart.
@@ -125,7 +136,8 @@ def compiler() -> list[str]:
 def _source_key() -> str:
     """A hash of what the library's behaviour depends on: source, flags, mujoco, platform."""
     digest = hashlib.sha256()
-    digest.update(SOURCE.read_bytes())
+    for source in sources():
+        digest.update(source.read_bytes())
     digest.update(f"\0mujoco {mujoco.__version__} {mujoco_library()}\0".encode())
     digest.update(" ".join(CFLAGS).encode())
     digest.update(f"\0{sys.platform}".encode())
@@ -222,8 +234,9 @@ def build(force: bool = False) -> Path:
         NativeUnavailableError: no compiler and no cached library, no headers or
             library, or the compiler failed (its output is in the message).
     """
-    if not SOURCE.exists():
-        raise NativeUnavailableError(f"C source {SOURCE} is missing")
+    missing = [str(p) for p in sources() if not p.exists()]
+    if missing:
+        raise NativeUnavailableError(f"C source {', '.join(missing)} is missing")
     try:
         cc = compiler()
     except NativeUnavailableError as exc:
@@ -254,7 +267,7 @@ def build(force: bool = False) -> Path:
         *cc,
         *CFLAGS,
         f"-I{include}",
-        str(SOURCE),
+        *(str(p) for p in sources()),
         "-o",
         str(tmp),
         str(lib),
@@ -265,8 +278,9 @@ def build(force: bool = False) -> Path:
         result = subprocess.run(command, capture_output=True, text=True, check=False)
         if result.returncode != 0:
             output = (result.stderr or result.stdout).strip()
+            names = ", ".join(p.name for p in sources())
             raise NativeUnavailableError(
-                f"compiling {SOURCE.name} failed ({shlex.join(command)}):\n{output}"
+                f"compiling {names} failed ({shlex.join(command)}):\n{output}"
             )
         os.chmod(tmp, 0o755)
         os.replace(tmp, target)
@@ -283,6 +297,10 @@ def _open(path: Path) -> ctypes.CDLL:
     lib.hydroarm_passive.restype = None
     lib.hydroarm_active.argtypes = [ctypes.c_void_p]
     lib.hydroarm_active.restype = ctypes.c_int
+    lib.hydroarm_ctl_step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+    lib.hydroarm_ctl_step.restype = ctypes.c_int
+    lib.hydroarm_ctl_size.argtypes = []
+    lib.hydroarm_ctl_size.restype = ctypes.c_int
     return lib
 
 

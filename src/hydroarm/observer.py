@@ -55,6 +55,12 @@ from hydroarm.params import ParameterError
 Diag = tuple[float, ...]
 Integrator = Literal["analytic", "mujoco"]
 INTEGRATORS: tuple[str, ...] = ("analytic", "mujoco")
+Prediction = Literal["rk4", "frozen"]
+#: how :class:`PredictorObserver` predicts one period: "rk4" (``substeps`` RK4 steps of
+#: the model, exact for the stability analysis) or "frozen" (one step with M(q̂) and
+#: b(q̂, q̂̇) held at the period's start, the drive's lag integrated exactly;
+#: :meth:`PredictorObserver.frozen_step`)
+PREDICTIONS: tuple[str, ...] = ("rk4", "frozen")
 
 
 def diagonal(name: str, value: object, *, allow_zero: bool = False) -> Diag:
@@ -232,6 +238,20 @@ class ModelIntegrator:
         m = self._mj[0]
         m.body_mass[self._payload_body] = 0.0 if payload is None else payload.mass
         m.body_inertia[self._payload_body] = 0.0 if payload is None else payload.inertia
+
+    @property
+    def mujoco(self) -> tuple[mujoco.MjModel, mujoco.MjData, mujoco.MjData] | None:
+        """("mujoco") the model and its two data, for the steps and for M and b; else None.
+
+        The payload body's mass and inertia in the model are the current model's
+        (:meth:`set_model`); :mod:`hydroarm.native_controller` runs on these three.
+        """
+        return self._mj
+
+    @property
+    def payload_body(self) -> int:
+        """The id of the payload body in :attr:`mujoco`'s model (−1 without it)."""
+        return self._payload_body
 
     def step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One step of ``timestep`` under joint torque τ (3,) [N·m]: the new (q, q̇)."""
@@ -679,6 +699,30 @@ def table2_gains(
     return SampledGains(l_q, l_v, l_a)  # type: ignore[arg-type]
 
 
+@dataclass(frozen=True)
+class PredictorState:
+    """A :class:`PredictorObserver`'s state between two samples (copies).
+
+    Attributes:
+        base: (q̂ [rad], q̂̇ [rad/s], τ̂_a [N·m]) at the instant the next reading
+            refers to, each (n,).
+        next_base: the base advanced by the first pending command, if computed.
+        pending: the commands (n,) [N·m] sent since the base, oldest first.
+        now: (q̂, q̂̇, τ̂_a) now.
+        disturbance: d̂ (n,) [N·m].
+        error: the last innovation (n,) [rad].
+        samples: the readings taken so far.
+    """
+
+    base: tuple[np.ndarray, np.ndarray, np.ndarray]
+    next_base: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+    pending: tuple[np.ndarray, ...]
+    now: tuple[np.ndarray, np.ndarray, np.ndarray]
+    disturbance: np.ndarray
+    error: np.ndarray
+    samples: int
+
+
 class PredictorObserver:
     """The sampled PD observer of the working design, predicting through the delays.
 
@@ -705,10 +749,12 @@ class PredictorObserver:
             adaptation), keeping the estimate.
         gains: sampled correction gains.
         drive: the drive model (lag, gain, limit, period).
-        substeps: RK4 steps per period, ≥ 1.
+        substeps: RK4 steps per period, ≥ 1 ("rk4" prediction).
         measurement_delay: latency of a reading in samples, ≥ 0.
         integrator: "analytic" (the model's RK4) or "mujoco" (MuJoCo's RK4 on a
             ``paper``-mode model of the same arm; see :class:`PDObserver`).
+        prediction: "rk4" (``substeps`` RK4 steps per period) or "frozen" (one
+            step per period, :meth:`frozen_step`).
     """
 
     def __init__(
@@ -720,9 +766,12 @@ class PredictorObserver:
         substeps: int = 5,
         measurement_delay: int = 0,
         integrator: Integrator = "analytic",
+        prediction: Prediction = "rk4",
     ) -> None:
         if integrator not in INTEGRATORS:
             raise ParameterError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+        if prediction not in PREDICTIONS:
+            raise ParameterError(f"prediction must be one of {PREDICTIONS}, got {prediction!r}")
         if int(measurement_delay) != measurement_delay or measurement_delay < 0:
             raise ParameterError(
                 f"measurement_delay must be an integer >= 0, got {measurement_delay!r}"
@@ -736,6 +785,7 @@ class PredictorObserver:
         self.substeps = int(substeps)
         self.measurement_delay = int(measurement_delay)
         self.integrator = integrator
+        self.prediction = prediction
         self._lq = sized("observer l_q", gains.l_q, self.n)
         self._lv = sized("observer l_v", gains.l_v, self.n)
         self._la = sized("observer l_a", gains.l_a, self.n)
@@ -757,6 +807,56 @@ class PredictorObserver:
         """Run ``model`` from now on (e.g. with an updated payload estimate)."""
         self.model = model
         self._model.set_model(model)
+
+    @property
+    def model_integrator(self) -> Any:
+        """What evaluates the model: the :class:`ModelIntegrator` or :meth:`use_integrator`'s."""
+        return self._model
+
+    @property
+    def gain_vectors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(l_q, l_v, l_a), each (n,): the correction gains sized to the arm."""
+        return self._lq.copy(), self._lv.copy(), self._la.copy()
+
+    @property
+    def ready(self) -> bool:
+        """Whether :meth:`reset` has been called."""
+        return self._ready
+
+    def snapshot(self) -> PredictorState:
+        """The state between samples, copied (:meth:`restore` puts it back)."""
+        self._check()
+
+        def copy(t: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            return tuple(np.array(x, dtype=float) for x in t)  # type: ignore[return-value]
+
+        return PredictorState(
+            base=copy(self._base),
+            next_base=None if self._next_base is None else copy(self._next_base),
+            pending=tuple(np.array(c, dtype=float) for c in self._pending),
+            now=copy(self._now),
+            disturbance=self._d.copy(),
+            error=self._err.copy(),
+            samples=self._samples,
+        )
+
+    def restore(self, state: PredictorState) -> None:
+        """Continue from ``state`` (of :meth:`snapshot`, or of the native period)."""
+        self._check()
+        if len(state.pending) > self.measurement_delay:
+            raise ParameterError(
+                f"{len(state.pending)} pending commands, more than the "
+                f"measurement_delay {self.measurement_delay}"
+            )
+        self._base = tuple(x.copy() for x in state.base)  # type: ignore[assignment]
+        self._next_base = (
+            None if state.next_base is None else tuple(x.copy() for x in state.next_base)
+        )  # type: ignore[assignment]
+        self._pending = deque(c.copy() for c in state.pending)
+        self._now = tuple(x.copy() for x in state.now)  # type: ignore[assignment]
+        self._d = state.disturbance.copy()
+        self._err = state.error.copy()
+        self._samples = int(state.samples)
 
     def use_integrator(self, integrator: ModelIntegrator) -> None:
         """Evaluate the model with ``integrator`` from now on, in place of the built one.
@@ -870,9 +970,49 @@ class PredictorObserver:
         """Add ``delta`` (n,) [N·m] to d̂ (a re-labelling when the model changes)."""
         self._d = self._d + vector("delta", delta, self.n)
 
+    def frozen_step(
+        self, state: tuple[np.ndarray, np.ndarray, np.ndarray], command: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One period from ``state`` (q̂, q̂̇, τ̂_a) under a held ``command``, M and b frozen.
+
+        M = M(q̂) and b = b(q̂, q̂̇) are taken at the period's start and held; the
+        drive's torque τ̂_a(t) = kc + (τ̂_a − kc) e^(−t/τ) is integrated exactly, so
+        with a = M⁻¹(kc + d̂ − b) and g = M⁻¹(τ̂_a − kc):
+
+            q̂̇⁺ = q̂̇ + T a + (T − s_v) g,
+            q̂⁺ = q̂ + T q̂̇ + T²/2 a + (T²/2 − s_q) g,
+            τ̂_a⁺ = kc + α (τ̂_a − kc),
+
+        (s_q, s_v) the :attr:`command_sensitivity`, α = e^(−T/τ). One evaluation of
+        M and b instead of four per RK4 substep; its linearisation is
+        :func:`hydroarm.stability.frozen_model` (the loop's analysis with it).
+
+        Returns:
+            (q̂ [rad], q̂̇ [rad/s], τ̂_a [N·m]) at the period's end, each (n,).
+        """
+        q, qd, tau_a = state
+        M, bias = self._model.mass_matrix_and_bias(q, qd)
+        drive, T = self.drive, self.period
+        target = drive.gain * command
+        gap = tau_a - target
+        s_q, s_v = self.command_sensitivity
+        acc = np.linalg.solve(M, np.column_stack((target + self._d - bias, gap)))
+        a, g = acc[:, 0], acc[:, 1]
+        half = 0.5 * T * T
+        qd_new = qd + T * a + (T - s_v) * g
+        q_new = q + T * qd + half * a + (half - s_q) * g
+        if not all_finite(q_new, qd_new):
+            raise NonFiniteError(
+                f"the controller's model diverged (largest |q̇| {float(np.max(np.abs(qd))):.3g}"
+                f" rad/s at the start, |command| {float(np.max(np.abs(command))):.3g} N·m)"
+            )
+        return q_new, qd_new, target + drive.alpha * gap
+
     def _advance(
         self, state: tuple[np.ndarray, np.ndarray, np.ndarray], command: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self.prediction == "frozen":
+            return self.frozen_step(state, command)
         q, qd, tau_a = state
         dt = self.period / self.substeps
         means, tau_a = self.drive.advance_steps(tau_a, command, dt, self.substeps)

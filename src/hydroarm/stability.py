@@ -231,6 +231,51 @@ def lagged_model(
     return ad, b_c, b_d
 
 
+def frozen_model(
+    lin: Linearisation, lag: float, gain: float, period: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`lagged_model`'s map as the "frozen" prediction computes it.
+
+    :meth:`hydroarm.observer.PredictorObserver.frozen_step` holds M and b at the
+    period's start; linearised, b = K δq + D δq̇ is held at its start value, and the
+    lag's torque is integrated exactly: with a = M⁻¹(kc + d − K δq − D δq̇) and
+    g = M⁻¹(δτ_a − kc),
+
+        δq̇⁺ = δq̇ + T a + (T − s_v) g,  δq⁺ = δq + T δq̇ + T²/2 a + (T²/2 − s_q) g,
+        δτ_a⁺ = kc + α(δτ_a − kc),
+
+    s_v = T − τ(1 − α), s_q = T²/2 − τT + τ²(1 − α), α = e^(−T/τ) (the lag's share
+    vanishes with τ = 0). It differs from the exact map where the restoring
+    stiffness and the damping act within a period (terms in T²M⁻¹K, T M⁻¹D).
+
+    Returns:
+        (A (3n, 3n), B_c (3n, n), B_d (3n, n)) of the state (δq, δq̇, δτ_a), n joints.
+    """
+    minv = np.linalg.inv(lin.mass)
+    n = lin.mass.shape[0]
+    T = float(period)
+    z, eye = np.zeros((n, n)), np.eye(n)
+    if lag > 0.0:
+        alpha = math.exp(-T / lag)
+        s_v, s_q = T - lag * (1.0 - alpha), 0.5 * T * T - lag * T + lag * lag * (1.0 - alpha)
+    else:
+        alpha, s_v, s_q = 0.0, T, 0.5 * T * T
+    half = 0.5 * T * T
+    # rows of δq⁺ and δq̇⁺ per unit of a (the held acceleration) and of g (the lag's)
+    a_of_state = np.hstack([-minv @ lin.stiffness, -minv @ lin.damping, z])
+    g_of_state = np.hstack([z, z, minv])
+    pos = np.hstack([eye, T * eye, z]) + half * a_of_state + (half - s_q) * g_of_state
+    vel = np.hstack([z, eye, z]) + T * a_of_state + (T - s_v) * g_of_state
+    tau = np.hstack([z, z, alpha * eye])
+    A = np.vstack([pos, vel, tau])
+    # the command: a gains M⁻¹k, g loses M⁻¹k; the torque tends to k
+    b_pos = gain * (half - (half - s_q)) * minv
+    b_vel = gain * (T - (T - s_v)) * minv
+    B_c = np.vstack([b_pos, b_vel, gain * (1.0 - alpha) * eye])
+    B_d = np.vstack([half * minv, T * minv, z])
+    return A, B_c, B_d
+
+
 # --- the old PD observer -----------------------------------------------------------------
 
 
@@ -536,6 +581,9 @@ class LoopSettings:
             model it, as the code does not).
         command_filter: cutoff f_c [Hz] of the command filter, ≥ 0 (0: none).
         command_filter_order: its number of first-order stages, ≥ 1.
+        prediction: how the controller's model predicts a period
+            (``ControllerOptions.prediction``): "rk4" (taken as exact, the ZOH map of
+            :func:`lagged_model`) or "frozen" (as run, :func:`frozen_model`).
     """
 
     mrc: MRCGains = dataclasses.field(default_factory=MRCGains.paper)
@@ -553,10 +601,13 @@ class LoopSettings:
     dead_time: int = ActuatorParams().dead_time_steps
     command_filter: float = ControllerOptions.command_filter
     command_filter_order: int = ControllerOptions.command_filter_order
+    prediction: str = ControllerOptions.prediction
 
     def __post_init__(self) -> None:
         ControllerOptions(
-            command_filter=self.command_filter, command_filter_order=self.command_filter_order
+            command_filter=self.command_filter,
+            command_filter_order=self.command_filter_order,
+            prediction=self.prediction,  # type: ignore[arg-type]
         )
         for name in ("measurement_delay", "sensor_delay", "dead_time"):
             value = getattr(self, name)
@@ -581,7 +632,8 @@ class LoopSettings:
         (:func:`~hydroarm.controllers.compensated_delay`); the predictor's gains
         (:func:`~hydroarm.controllers.predictor_gains`: ``observer_gains``,
         ``observer_bandwidth``, ``disturbance_estimate``); ``[controller.mrc]``'s
-        gains, ``invert_actuator_lag``, ``predict_law`` and the command filter.
+        gains, ``invert_actuator_lag``, ``predict_law``, the command filter and
+        ``prediction``.
 
         Args:
             exp: the experiment (:func:`hydroarm.taskfile.load`).
@@ -624,6 +676,7 @@ class LoopSettings:
             dead_time=act.dead_time_steps,
             command_filter=opt.command_filter,
             command_filter_order=opt.command_filter_order,
+            prediction=opt.prediction,
         )
         return dataclasses.replace(settings, **changes) if changes else settings
 
@@ -671,7 +724,8 @@ class LoopMap:
         plant_lag = s.lag if s.plant_lag is None else float(s.plant_lag)
         plant_gain = s.drive_gain if s.plant_gain is None else float(s.plant_gain)
         self.ap, self.bp, _ = lagged_model(plant, plant_lag, plant_gain, T)
-        self.ac, self.bc, self.bd = lagged_model(model, s.lag, s.drive_gain, T)
+        predict = frozen_model if s.prediction == "frozen" else lagged_model
+        self.ac, self.bc, self.bd = predict(model, s.lag, s.drive_gain, T)
         self.mc, self.kc, self.dc = model.mass, model.stiffness, model.damping
         nj = self.nj = model.mass.shape[0]
         _check_joints(
