@@ -18,7 +18,8 @@ interleaved repeats (the least disturbed by other load).
     steps with ``mj_step(model, data, nstep)`` once per control period, replaying
     the episode's motor commands: what the plant alone costs.
 (c) Where (a) goes, from a separately instrumented run: the policy (the
-    observer's correction and model integration; the control law and adaptation),
+    observer's correction and model integration; the control law and adaptation;
+    for the Alpha-class arm one C call per period, :mod:`hydroarm.native_controller`),
     the plant stepping (with the episode's recording, ``mj_step`` in chunks),
     the task (driver, sensor, reference, reward), the environment build, and the
     rest (dm_control's loop, the episode's bookkeeping and record arrays).
@@ -30,8 +31,9 @@ interleaved repeats (the least disturbed by other load).
 
 The targets: (a)/(b) ≤ 2 for both controllers with the controller's model on MuJoCo
 (issues 10, 17), on tasks/line_ideal.toml and, measured the same way beside it,
-tasks/line_disturbed.toml, and the Alpha-class arm's tasks/alpha5/line_*.toml; the
-analytic model (a') is measured beside it. The figures
+tasks/line_disturbed.toml, and the Alpha-class arm's tasks/alpha5/line_*.toml (MRC and
+PID; beside them the same episodes with the exact prediction and with the period in
+Python); the analytic model (a') is measured beside it. The figures
 say whether they are met, and the spread of the ratio across the interleaved rounds.
 """
 
@@ -188,26 +190,37 @@ def instrumented_run(exp: taskfile.Experiment, clocks: list[Clock]) -> Callable[
     return run
 
 
-def model_steps_per_period(exp: taskfile.Experiment) -> float:
-    """The controller's model integration steps per control period, counted in one episode.
+def model_work_per_period(exp: taskfile.Experiment) -> tuple[float, float]:
+    """The controller's model work per control period, counted in one episode.
 
-    The observer's re-prediction through the latency and the law's look-ahead each run
-    ``substeps`` RK4 steps of the controller's MuJoCo model: work of the same kind as
-    the plant's ``control_period / timestep`` steps.
+    (RK4 steps of its MuJoCo model, evaluations of M and b): the observer's
+    re-prediction through the latency and the law's look-ahead each run ``substeps``
+    RK4 steps ("rk4" prediction; work of the plant's kind) or one M and b evaluation
+    ("frozen"). Counted on the Python period (``native = false``), which makes the
+    same MuJoCo calls as the native one.
     """
-    count = [0]
+    count = [0, 0]
     steps = observer.ModelIntegrator.steps
+    terms = observer.ModelIntegrator.mass_matrix_and_bias
 
     def counted(self: observer.ModelIntegrator, q: np.ndarray, qd: np.ndarray, taus: list):
         count[0] += len(taus)
         return steps(self, q, qd, taus)
 
+    def counted_terms(self: observer.ModelIntegrator, q: np.ndarray, qd: np.ndarray):
+        count[1] += 1
+        return terms(self, q, qd)
+
+    python = dataclasses.replace(exp, options=dataclasses.replace(exp.options, native=False))
     observer.ModelIntegrator.steps = counted  # type: ignore[method-assign]
+    observer.ModelIntegrator.mass_matrix_and_bias = counted_terms  # type: ignore[method-assign]
     try:
-        ep, _ = episode.run_episode(exp.env, experiment.make_policy(exp, controllers.MRC))
+        ep, _ = episode.run_episode(python.env, experiment.make_policy(python, controllers.MRC))
     finally:
         observer.ModelIntegrator.steps = steps  # type: ignore[method-assign]
-    return count[0] / len(ep.control_time)
+        observer.ModelIntegrator.mass_matrix_and_bias = terms  # type: ignore[method-assign]
+    periods = len(ep.control_time)
+    return count[0] / periods, count[1] / periods
 
 
 def bare_plant_run(exp: taskfile.Experiment, motor_commands: np.ndarray) -> Callable[[], float]:
@@ -233,8 +246,14 @@ def bare_plant_run(exp: taskfile.Experiment, motor_commands: np.ndarray) -> Call
     return run
 
 
-def breakdown(clocks: list[Clock], periods: int, t_bare: float) -> tuple[list[str], dict]:
-    """(c): the table of the least disturbed instrumented run (warm-up out), its parts [s]."""
+def breakdown(
+    clocks: list[Clock], periods: int, t_bare: float, *, native_period: bool = False
+) -> tuple[list[str], dict]:
+    """(c): the table of the least disturbed instrumented run (warm-up out), its parts [s].
+
+    With ``native_period`` the policy is one C call per period (observer, law,
+    adaptation and drive together), reported as one row.
+    """
     clock = min(clocks[1:] or clocks, key=lambda c: c.total["episode"]).total
     parts = {k: clock.get(k, 0.0) for k in ("observer", "policy", "plant", "task", "build")}
     parts["controller"] = clock.get("controller", 0.0)
@@ -249,11 +268,24 @@ def breakdown(clocks: list[Clock], periods: int, t_bare: float) -> tuple[list[st
             f"| {100 * seconds / t_inst:.1f} % |"
         )
 
+    if native_period:
+        policy_rows = [
+            row("policy: the period in C (observer, law, adaptation, drive)", parts["policy"])
+        ]
+        observer_text = ""
+    else:
+        policy_rows = [
+            row("policy: observer (correction, model integration)", parts["observer"]),
+            row(
+                "policy: control law (3.2), adaptation, drive",
+                parts["policy"] - parts["observer"],
+            ),
+        ]
+        observer_text = f", its observer {parts['observer'] / t_bare:.1f}×"
     rows = [
         "| part | total [ms] | per control period [ms] | share |",
         "|---|---:|---:|---:|",
-        row("policy: observer (correction, model integration)", parts["observer"]),
-        row("policy: control law (3.2), adaptation, drive", parts["policy"] - parts["observer"]),
+        *policy_rows,
         row("plant stepping (`mj_step` in chunks, recording)", parts["plant"]),
         row("task: driver, sensor, reference, reward", parts["task"]),
         row("environment build (plant compile, path check)", parts["build"]),
@@ -263,8 +295,7 @@ def breakdown(clocks: list[Clock], periods: int, t_bare: float) -> tuple[list[st
         "",
         f"The plant inside the episode costs {parts['plant'] / t_bare:.2f}× the bare "
         "`mj_step` loop (the recording's chunks and row copies); the policy alone is "
-        f"{parts['policy'] / t_bare:.1f}× the bare plant, its observer "
-        f"{parts['observer'] / t_bare:.1f}×.",
+        f"{parts['policy'] / t_bare:.2f}× the bare plant{observer_text}.",
     ]
     return rows, parts
 
@@ -296,18 +327,29 @@ def main() -> int:
     disturbed = taskfile.load(DISTURBED)
     ep_d, _ = episode.run_episode(disturbed.env, experiment.make_policy(disturbed, controllers.MRC))
     alpha = [taskfile.load(path) for path in ALPHA]
+    probe = experiment.make_policy(alpha[0], controllers.MRC)
+    episode.run_episode(dataclasses.replace(alpha[0].env, duration=0.02), probe)
+    alpha_native = probe.native_reason is None
     alpha_runs = {}
-    coarse_change = {}
+    exact_change = {}
     for k, exp_a in enumerate(alpha):
         ep_a, _ = episode.run_episode(exp_a.env, experiment.make_policy(exp_a, controllers.MRC))
-        # the same episode with one RK4 step of the controller's model per prediction
-        coarse = dataclasses.replace(exp_a, options=dataclasses.replace(exp_a.options, substeps=1))
-        ep_c, _ = episode.run_episode(coarse.env, experiment.make_policy(coarse, controllers.MRC))
+        # the same episode with the exact prediction (5 RK4 steps of the model per
+        # prediction), and the shipped one with the period in Python
+        exact = dataclasses.replace(
+            exp_a, options=dataclasses.replace(exp_a.options, prediction="rk4")
+        )
+        python = dataclasses.replace(
+            exp_a, options=dataclasses.replace(exp_a.options, native=False)
+        )
+        ep_x, _ = episode.run_episode(exact.env, experiment.make_policy(exact, controllers.MRC))
         shipped_m = experiment.episode_metrics(exp_a.env, ep_a)
-        coarse_m = experiment.episode_metrics(coarse.env, ep_c)
-        coarse_change[k] = (shipped_m["task_rms_after_cut"], coarse_m["task_rms_after_cut"])
-        alpha_runs[f"coarse_alpha{k}"] = episode_run(coarse)
+        exact_m = experiment.episode_metrics(exact.env, ep_x)
+        exact_change[k] = (shipped_m["task_rms_after_cut"], exact_m["task_rms_after_cut"])
+        alpha_runs[f"exact_alpha{k}"] = episode_run(exact)
+        alpha_runs[f"python_alpha{k}"] = episode_run(python)
         alpha_runs[f"episode_alpha{k}"] = episode_run(exp_a)
+        alpha_runs[f"pid_alpha{k}"] = episode_run(exp_a, controllers.PID)
         alpha_runs[f"bare_alpha{k}"] = bare_plant_run(exp_a, ep_a.motor_command)
         alpha_runs[f"replay_alpha{k}"] = replay_run(exp_a, ep_a)
     clocks: list[Clock] = []
@@ -349,26 +391,41 @@ def main() -> int:
         spread("episode_disturbed", "bare_disturbed"),
     )
     ratio_disturbed = best["episode_disturbed"] / best["bare_disturbed"]
-    alpha_rows, alpha_ratios, steps_text = [], [], []
+    alpha_rows, alpha_ratios, steps_text, alpha_variants = [], [], [], []
     for k, path in enumerate(ALPHA):
         lo, mid, hi = spread(f"episode_alpha{k}", f"bare_alpha{k}")
         r = best[f"episode_alpha{k}"] / best[f"bare_alpha{k}"]
+        r_pid = best[f"pid_alpha{k}"] / best[f"bare_alpha{k}"]
+        pid_lo, pid_mid, pid_hi = spread(f"pid_alpha{k}", f"bare_alpha{k}")
         name = path.relative_to(ROOT).as_posix()
         floor = floor_text(f"replay_alpha{k}", f"bare_alpha{k}")
         alpha_rows.append(
             f"| `{name}` | {seconds(f'episode_alpha{k}')} | {seconds(f'bare_alpha{k}')} "
             f"| {r:.2f} | {lo:.2f} / {mid:.2f} / {hi:.2f} | {floor} |"
         )
+        alpha_rows.append(
+            f"| `{name}`, PID | {seconds(f'pid_alpha{k}')} | {seconds(f'bare_alpha{k}')} "
+            f"| {r_pid:.2f} | {pid_lo:.2f} / {pid_mid:.2f} / {pid_hi:.2f} | |"
+        )
         alpha_ratios.append(
             f"alpha5 {path.stem} episode / bare plant (a)/(b): {r:.2f}; per round min "
-            f"{lo:.2f} median {mid:.2f} max {hi:.2f}; replay (no controller) / bare plant "
-            f"(d)/(b): {floor}"
+            f"{lo:.2f} median {mid:.2f} max {hi:.2f}; PID {r_pid:.2f} (per round median "
+            f"{pid_mid:.2f}); replay (no controller) / bare plant (d)/(b): {floor}"
+        )
+        r_exact = best[f"exact_alpha{k}"] / best[f"bare_alpha{k}"]
+        alpha_variants.append(
+            f"`{name}`: with the exact prediction {r_exact:.2f}× "
+            f"(its task RMS after 2 s {exact_change[k][1] * 1e3:.2g} mm against the shipped "
+            f"{exact_change[k][0] * 1e3:.2g} mm), with the period in Python "
+            f"{best[f'python_alpha{k}'] / best[f'bare_alpha{k}']:.2f}×"
         )
     for path, exp_s in ((TASK, exp), *zip(ALPHA, alpha, strict=True)):
         plant_steps = round(exp_s.env.control_period / exp_s.env.timestep)
+        model_steps, evaluations = model_work_per_period(exp_s)
         steps_text.append(
-            f"`{path.relative_to(ROOT).as_posix()}` {plant_steps} plant, "
-            f"{model_steps_per_period(exp_s):.1f} model"
+            f"`{path.relative_to(ROOT).as_posix()}` ({exp_s.options.prediction}) "
+            f"{plant_steps} plant steps, {model_steps:.1f} model steps, "
+            f"{evaluations:.1f} evaluations of M and b"
         )
     t_ep, t_bare = best["episode"], best["bare"]
     t_analytic, t_pid = best["episode_analytic"], best["episode_pid"]
@@ -376,7 +433,9 @@ def main() -> int:
     t_inst, t_obs, t_policy = parts["episode"], parts["observer"], parts["policy"]
     t_plant, t_task, t_build, t_rest = parts["plant"], parts["task"], parts["build"], parts["rest"]
     periods_a = round(alpha[0].env.duration / alpha[0].env.control_period)
-    table_c_alpha, _ = breakdown(clocks_alpha, periods_a, best["bare_alpha0"])
+    table_c_alpha, _ = breakdown(
+        clocks_alpha, periods_a, best["bare_alpha0"], native_period=alpha_native
+    )
     ratio = t_ep / t_bare
     ratio_loop = (t_ep - t_build) / t_bare
     rtf = env.duration / t_ep
@@ -428,25 +487,17 @@ def main() -> int:
         "dm_control loop, the task's driver, sensor, reference and reward, and the "
         "recording, with no controller. No controller in Python brings (a)/(b) below it.",
         "",
-        "With one RK4 step of the controller's model per prediction (`[controller] "
-        "substeps = 1` instead of the shipped 5: 2 model steps per period instead of 10), "
-        "the Alpha-class arm's episodes cost "
-        + ", ".join(
-            f"{best[f'coarse_alpha{k}'] / best[f'bare_alpha{k}']:.2f}× "
-            f"(`{path.relative_to(ROOT).as_posix()}`; its task RMS after 2 s "
-            f"{coarse_change[k][1] * 1e3:.2g} mm against the shipped "
-            f"{coarse_change[k][0] * 1e3:.2g} mm)"
-            for k, path in enumerate(ALPHA)
-        )
-        + " their bare plant: not a shipped setting (the stability analysis assumes an "
-        "exact prediction), a measure of what the model's steps cost.",
+        'The MJCF arms\' tasks run the "frozen" prediction (one step per period, M '
+        "and b held: `[controller] prediction`) and their controller's period in C "
+        f"(`hydroarm.native_controller`{'' if alpha_native else ': unavailable in this run'}). "
+        "The same episodes otherwise: " + "; ".join(alpha_variants) + ".",
         "",
-        "Plant steps and the controller's model steps per control period (counted): "
+        "The controller's model work per control period (counted): "
         + "; ".join(steps_text)
-        + ". Each model step is an RK4 step with the passive callback, the plant's kind "
-        "of work: where the controller's steps per period approach the plant's (the "
-        "Alpha-class arm at 100 Hz: 10 plant steps of 1 ms, 10 model steps of 2 ms), "
-        "the episode costs twice its bare plant before any Python runs.",
+        + ". An RK4 model step is the plant's kind of work (four evaluations with the "
+        "passive callback): with the exact prediction at 100 Hz on a 1 ms plant (10 plant "
+        "steps, 10 model steps of 2 ms) the model alone costs about the plant; the frozen "
+        "step needs one evaluation per prediction.",
         "",
         "### (c) Where the episode's time goes (instrumented run)",
         "",

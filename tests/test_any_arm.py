@@ -71,7 +71,10 @@ def test_the_six_joint_tasks_carry_the_designed_gains() -> None:
     for exp in (ideal, disturbed):  # paths inside the workspace, within the joint limits
         trajectories.validate(exp.env.arm_model(), exp.env.path())
     _, doc = read_toml(GENERIC6 / "line_ideal.toml")
-    doc["controller"] = {"gains": "design", "observer_bandwidth": 30.0}
+    # the file's controller settings (its prediction included), its gains designed
+    doc["controller"] = {k: v for k, v in doc["controller"].items() if k not in ("mrc", "pid")} | {
+        "gains": "design"
+    }
     designed = taskfile.parse(doc)
     assert designed.mrc == ideal.mrc
     for key in ("K_P", "K_D", "K_I"):

@@ -227,7 +227,10 @@ def test_a_tuning_run_of_the_alpha_arm_tunes_its_four_joints(tmp_path: Path) -> 
     assert done.returncode == 0, done.stderr[-2000:]
     best = tomllib.loads((tmp_path / "t" / "best_gains.toml").read_text())["controller"]["mrc"]
     assert len(best["K_P"]) == len(best["K_D"]) == 4
-    assert all(100.0 - 1e-9 <= k <= 600.0 + 1e-9 for k in best["K_P"])
+    # inside the brackets: half the default bracket (0.5) of the log range about a level,
+    # so up to a factor (600/100)^0.25 past an end of the range (hydroarm.tuning)
+    reach = (600.0 / 100.0) ** 0.25
+    assert all(100.0 / reach - 1e-9 <= k <= 600.0 * reach + 1e-9 for k in best["K_P"])
     # and the tuned gains are a task file's
     exp = taskfile.load(ALPHA / "line_ideal.toml")
     doc = tomllib.loads((ALPHA / "line_ideal.toml").read_text())
