@@ -452,7 +452,9 @@ def test_the_plants_physics_is_dm_controls_with_its_named_indexing_built_on_firs
     ours = env.physics
     theirs = dm_mujoco.Physics.from_model(ours.model)
     assert ours._named is None  # noqa: SLF001 - nothing built yet
-    assert set(vars(ours)) - {"_addresses", "legacy_step"} == set(vars(theirs))  # the env sets
+    # the env sets legacy_step; the rest of the difference is ours, made lazily
+    ours_only = {"_addresses", "legacy_step", "_views", "_reads"}
+    assert set(vars(ours)) - ours_only == set(vars(theirs))
     for name in ("_warnings", "_warnings_before", "_new_warnings"):
         assert getattr(ours, name).shape == getattr(theirs, name).shape, name
     ours.data.qpos[:] = theirs.data.qpos[:] = [0.3, -0.5, 1.1]
@@ -567,3 +569,70 @@ def test_the_look_ahead_is_the_straightforward_computation() -> None:
             refs = q_hat + rng.normal(0.0, 0.01, (3, policy.n))
             got = policy._law_ahead(tau_now, M, *refs)
             assert np.array_equal(got, straightforward(tau_now, M, refs))
+
+
+# --- the environment's floor (bench (d)): the episode loop without a controller ------
+
+
+@pytest.mark.filterwarnings("ignore:The 'warn' function is deprecated")  # dm_control's log
+def test_the_recordings_warning_check_is_dm_controls(caplog: pytest.LogCaptureFixture) -> None:
+    # ArmPhysics.step compares the warning counts' bytes over the steps and only on a
+    # change runs dm_control's check_invalid_state: the same error and message, the same
+    # log under suppress_physics_errors, and no error for warnings from before the steps
+    from dm_control import mujoco as dm_mujoco
+    from dm_control.rl.control import PhysicsError
+
+    from hydroarm.suite import build_environment
+
+    exp = taskfile.load(TASK)
+    env, _ = build_environment(exp.env)
+    ours = env.physics
+    env.reset()
+    ours.start_recording(10)
+    bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    ours.data.warning.number[bad] = 2  # before the steps: not new
+    ours.step(20)
+    assert len(ours.records()) == 2
+    theirs = dm_mujoco.Physics.from_model(ours.model)
+    messages = []
+    for physics in (ours, theirs):
+        physics.data.qvel[:] = np.inf
+        with pytest.raises(PhysicsError) as info:
+            physics.step(20)
+        messages.append(str(info.value))
+    assert messages[0] == messages[1] and "mjWARN_BADQVEL" in messages[0]
+    np.testing.assert_array_equal(ours.data.warning.number, theirs.data.warning.number)
+    ours.data.warning.number[:] = 0  # (a count already at 1 would not rise: not new)
+    ours.data.qvel[:] = np.inf
+    with caplog.at_level("WARNING"), ours.suppress_physics_errors():
+        ours.step(20)  # logged instead
+    assert any("mjWARN_BADQVEL" in r.getMessage() for r in caplog.records)
+
+
+def test_the_arms_readouts_on_views_made_once_are_dm_controls_named_reads() -> None:
+    # joint angles, velocities and the tool's position come from views of the data made
+    # once (slices for consecutive joints): the named indexing's values, new arrays each
+    # call, current after the data changes, and right for joints out of order
+    from hydroarm.suite import build_environment
+
+    for path in (TASK, TASK.parent / "alpha5" / "line_ideal.toml"):
+        exp = taskfile.load(path)
+        env, _ = build_environment(exp.env)
+        physics = env.physics
+        env.reset()
+        joints, site = list(physics.joint_names), physics.tool_site
+        rng = np.random.default_rng(11)
+        for _ in range(3):
+            physics.data.qpos[:] = rng.uniform(-1, 1, physics.model.nq)
+            physics.data.qvel[:] = rng.uniform(-1, 1, physics.model.nv)
+            physics.forward()
+            named = physics.named.data
+            q, qd, p = physics.joint_angles(), physics.joint_velocities(), physics.tool_position()
+            np.testing.assert_array_equal(q, named.qpos[joints])
+            np.testing.assert_array_equal(qd, named.qvel[joints])
+            np.testing.assert_array_equal(p, named.site_xpos[site])
+            assert q.base is None and qd.base is None and p.base is None  # the caller's
+        reverse = tuple(reversed(physics.joint_names))
+        physics.for_arm(reverse, site, reverse)
+        np.testing.assert_array_equal(physics.joint_angles(), named.qpos[list(reverse)])
+        np.testing.assert_array_equal(physics.joint_velocities(), named.qvel[list(reverse)])

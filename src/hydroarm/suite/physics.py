@@ -14,6 +14,19 @@ from dm_control.rl import control
 
 from hydroarm import plant
 
+#: MuJoCo's state spec of a recorded row's start: time, qpos, qvel, in that order
+_TIME_QPOS_QVEL = (
+    mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL
+)
+
+
+def _consecutive(addresses: np.ndarray) -> slice | np.ndarray:
+    """``addresses`` as a slice where they are consecutive (a view), else themselves."""
+    first = int(addresses[0]) if len(addresses) else 0
+    if np.array_equal(addresses, np.arange(first, first + len(addresses))):
+        return slice(first, first + len(addresses))
+    return addresses
+
 
 class ArmPhysics(dm_mujoco.Physics):
     """The arm's physics with readouts in the base (world) frame.
@@ -37,6 +50,7 @@ class ArmPhysics(dm_mujoco.Physics):
         """Read the arm of these joints (n), tool site and motors (n); returns self."""
         self.joint_names, self.tool_site, self.motor_names = joints, tool_site, motors
         self._addresses = None
+        self._reads = None
         return self
 
     _addresses: tuple[np.ndarray, np.ndarray, int, np.ndarray] | None = None
@@ -67,6 +81,8 @@ class ArmPhysics(dm_mujoco.Physics):
         except control.PhysicsError as e:
             engine.logging.warning(e)  # dm_control's logger (absl), as dm_control does
         self._named = None
+        self._views = None
+        self._reads = None
 
     @property
     def named(self) -> engine.NamedIndexStructs:
@@ -111,17 +127,42 @@ class ArmPhysics(dm_mujoco.Physics):
             )
         return self._addresses
 
+    _reads: tuple | None = None
+
+    def _readouts(self) -> tuple:
+        """(qpos, its joints' entries, qvel, its joints' entries, the tool's position).
+
+        Views of the data and the selections of the joints, made once per data and
+        arm (:meth:`for_arm`): the joint angles are read twice every control period,
+        and a slice of a view made once costs a fraction of dm_control's attribute
+        read and an index array's gather (the joints' entries are a slice where their
+        addresses are consecutive, as in a chain's model).
+        """
+        if self._reads is None:
+            qposadr, dofadr, site, _ = self._index()
+            d = self.data.ptr
+            self._reads = (
+                d.qpos,
+                _consecutive(qposadr),
+                d.qvel,
+                _consecutive(dofadr),
+                d.site_xpos[site],
+            )
+        return self._reads
+
     def joint_angles(self) -> np.ndarray:
         """Joint angles q (n,) [rad]."""
-        return self.data.qpos[self._index()[0]]
+        qpos, joints = self._readouts()[:2]
+        return qpos[joints].copy()
 
     def joint_velocities(self) -> np.ndarray:
         """Joint velocities q̇ (n,) [rad/s]."""
-        return self.data.qvel[self._index()[1]]
+        _, _, qvel, joints, _ = self._readouts()
+        return qvel[joints].copy()
 
     def tool_position(self) -> np.ndarray:
         """Tool-tip position (3,) [m], base frame."""
-        return self.data.site_xpos[self._index()[2]].copy()
+        return self._readouts()[4].copy()
 
     def joint_torques(self) -> np.ndarray:
         """Torque each actuator applies to its joint (n,) [N·m] (after lag, gear, efficiency)."""
@@ -136,6 +177,23 @@ class ArmPhysics(dm_mujoco.Physics):
         return self.model.opt.wind.copy()
 
     # --- recording -------------------------------------------------------------------
+
+    _views: tuple | None = None
+    #: a recorded row's time, qpos and qvel: 1 + nq + nv (set with :attr:`_views`)
+    _state_width: int = 0
+
+    def _stepping(self) -> tuple:
+        """(MjModel, MjData, qpos, qvel, sensordata, warning counts): MuJoCo's own.
+
+        The arrays are views of the data, made once per data (dm_control's wrapper
+        and MuJoCo's bindings make a new view at each attribute read, and the
+        recording reads them every chunk); :meth:`_reload_from_data` drops them.
+        """
+        if self._views is None:
+            m, d = self.model.ptr, self.data.ptr
+            self._views = (m, d, d.qpos, d.qvel, d.sensordata, self._warnings)
+            self._state_width = 1 + m.nq + m.nv
+        return self._views
 
     def start_recording(self, every: int) -> None:
         """Keep every ``every``-th plant step from now on (see :meth:`records`)."""
@@ -182,29 +240,46 @@ class ArmPhysics(dm_mujoco.Physics):
                 self.data.ctrl[:] = row
                 super().step(1)
             return
-        m, d = self.model.ptr, self.data.ptr
+        m, d, qpos, qvel, sensordata, warnings = self._stepping()
         every = self._record_every
-        nq, nv = m.nq, m.nv
         starts = range(0, nstep, every)
-        rows = np.empty((len(starts), 1 + nq + nv + m.nsensordata))
-        with self.check_invalid_state():
-            for j, start in enumerate(starts):
-                row = rows[j]
-                row[0] = d.time
-                row[1 : 1 + nq] = d.qpos
-                row[1 + nq : 1 + nq + nv] = d.qvel
-                if controls is not None:
-                    d.ctrl[:] = controls[start]
+        rows = np.empty((len(starts), self._state_width + len(sensordata)))
+        state, sensors = slice(0, self._state_width), slice(self._state_width, None)
+        # dm_control's check of MuJoCo's warnings (check_invalid_state), its common case
+        # inline: the counts' bytes unchanged over the steps mean no new warning, and
+        # only a change runs dm_control's own comparison and error (its generator and
+        # element-wise numpy comparison cost several microseconds every control period)
+        before = warnings.tobytes()
+        for j, start in enumerate(starts):
+            row = rows[j]
+            # time, qpos, qvel in one copy (cheaper than three slice assignments)
+            mujoco.mj_getState(m, d, row[state], _TIME_QPOS_QVEL)
+            if controls is not None:
+                d.ctrl[:] = controls[start]
+            mujoco.mj_step(m, d)
+            row[sensors] = sensordata
+            rest = min(every, nstep - start) - 1
+            if controls is None:
+                if rest:
+                    mujoco.mj_step(m, d, rest)
+                continue
+            for k in range(start + 1, start + 1 + rest):
+                d.ctrl[:] = controls[k]
                 mujoco.mj_step(m, d)
-                row[1 + nq + nv :] = d.sensordata
-                rest = min(every, nstep - start) - 1
-                if controls is None:
-                    if rest:
-                        mujoco.mj_step(m, d, rest)
-                    continue
-                for k in range(start + 1, start + 1 + rest):
-                    d.ctrl[:] = controls[k]
-                    mujoco.mj_step(m, d)
+        if warnings.tobytes() != before:
+            self._check_new_warnings(np.frombuffer(before, dtype=warnings.dtype))
         # the derived quantities (positions, sensors) of the state reached
         mujoco.mj_forward(m, d)
         self._records.append(rows)
+
+    def _check_new_warnings(self, before: np.ndarray) -> None:
+        """dm_control's ``check_invalid_state`` over steps that started with ``before``.
+
+        Its own comparison, message and ``suppress_physics_errors`` handling: the
+        counts are set back to ``before`` while it takes them as its start, then
+        restored.
+        """
+        now = self._warnings.copy()
+        self._warnings[:] = before
+        with self.check_invalid_state():
+            self._warnings[:] = now
