@@ -636,3 +636,54 @@ def test_the_arms_readouts_on_views_made_once_are_dm_controls_named_reads() -> N
         physics.for_arm(reverse, site, reverse)
         np.testing.assert_array_equal(physics.joint_angles(), named.qpos[list(reverse)])
         np.testing.assert_array_equal(physics.joint_velocities(), named.qvel[list(reverse)])
+
+
+def test_the_loops_plant_watch_is_state_row_and_check_plant() -> None:
+    # run_periods keeps the period's start and checks the plant on views made once
+    # after the reset: state_row's row, and check_plant's divergences with its messages
+    from hydroarm.suite import build_environment
+
+    exp = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
+    env, _ = build_environment(exp.env)
+    physics = env.physics
+    env.reset()
+    watch = episode._PlantWatch(physics)  # noqa: SLF001 - the loop's own helper
+    for _ in range(3):
+        env.step(np.full(exp.env.n, 0.5))
+        row = watch.keep_row()
+        assert np.array_equal(row, episode.state_row(physics))
+        watch.check()
+    assert watch.keep_row() is row  # one buffer (run_periods copies it on a failure)
+    data = physics.data.ptr
+    for field, value in (("qpos", np.nan), ("qvel", np.inf), ("qvel", -np.inf)):
+        saved = getattr(data, field).copy()
+        getattr(data, field)[1] = value
+        causes = []
+        for check in (watch.check, lambda: episode.check_plant(physics)):
+            with pytest.raises(episode.Divergence) as info:
+                check()
+            causes.append((info.value.time, info.value.cause))
+        assert causes[0] == causes[1] and "non-finite" in causes[0][1]
+        getattr(data, field)[:] = saved
+    data.warning.number[int(mujoco.mjtWarning.mjWARN_CONTACTFULL)] = 1
+    with pytest.raises(episode.Divergence, match="MuJoCo warned: mjWARN_CONTACTFULL"):
+        watch.check()
+
+
+def test_checked_estimate_takes_and_refuses_what_it_did() -> None:
+    # the estimate is unpacked, then converted (no generator): the same arrays, and the
+    # same values refused
+    class Estimating:
+        def __init__(self, value: object) -> None:
+            self.estimate = value
+
+    q, qd = np.arange(3.0), np.ones(3)
+    q_hat, qd_hat = controllers.checked_estimate(Estimating((q, qd)), 3)
+    assert np.array_equal(q_hat, q) and np.array_equal(qd_hat, qd)
+    rows = controllers.checked_estimate(Estimating(np.stack([q, qd])), 3)  # two rows
+    assert np.array_equal(rows[0], q) and np.array_equal(rows[1], qd)
+    ints = controllers.checked_estimate(Estimating(([1, 2, 3], [0, 0, 0])), 3)
+    assert ints[0].dtype == ints[1].dtype == np.float64
+    for bad in (None, (q,), (q, qd, q), (q, np.ones(4)), ("a", "b"), (q, None), 3.0):
+        with pytest.raises(controllers.ControllerOutputError, match="estimate is"):
+            controllers.checked_estimate(Estimating(bad), 3)

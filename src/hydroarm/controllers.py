@@ -862,7 +862,10 @@ def checked_estimate(policy: object, n: int = 3) -> tuple[np.ndarray, np.ndarray
     """
     value = policy.estimate  # type: ignore[attr-defined]
     try:
-        q_hat, qd_hat = (np.asarray(v, dtype=float) for v in value)
+        # unpacked first, then each converted: a generator's conversion costs more than
+        # both (this runs every control period), and the same values fail
+        q_hat, qd_hat = value
+        q_hat, qd_hat = np.asarray(q_hat, dtype=float), np.asarray(qd_hat, dtype=float)
         ok = q_hat.shape == qd_hat.shape == (n,)
     except (TypeError, ValueError):
         ok = False

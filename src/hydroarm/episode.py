@@ -25,6 +25,7 @@ plugin; any other exception is a bug and propagates as it is.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from typing import Protocol
 
@@ -225,11 +226,12 @@ def run_periods(
         ts = env.reset()  # type: ignore[attr-defined]
         physics.start_recording(record_every)
         recorder.reset(ts.observation)
+        watch = _PlantWatch(physics)
         try:
             while not ts.last():
                 obs = ts.observation
                 t_obs = float(obs["time"])
-                last_row = state_row(physics)
+                last_row = watch.keep_row()
                 try:
                     action = recorder.act(obs)
                 except NonFiniteError as exc:
@@ -245,7 +247,7 @@ def run_periods(
                 except PhysicsError as exc:
                     raise Divergence(t_obs, f"MuJoCo reported an unstable plant: {exc}") from exc
                 recorder.after_step(ts)
-                check_plant(physics)
+                watch.check()
                 if progress is not None:
                     progress(1)
         except Divergence as exc:
@@ -255,6 +257,7 @@ def run_periods(
     finally:
         env.close()  # type: ignore[attr-defined]
     if failure is not None:
+        last_row = None if last_row is None else last_row.copy()
         rec = rec[: finite_rows(rec)]
         # the records of the period that failed are lost: end on its (finite) start, so
         # that an episode failing in its first period still has its initial state
@@ -292,6 +295,10 @@ class _ArmRecorder:
 
     def reset(self, observation: dict) -> None:
         self.policy.reset(observation)
+        # the current's array itself (the period's current is written into it in place):
+        # dm_control's wrapper makes a new view at each read
+        self.wind = self.physics.model.ptr.opt.wind  # type: ignore[attr-defined]
+        self.driver = self.task.driver  # type: ignore[attr-defined]
 
     def act(self, observation: dict) -> np.ndarray:
         action = checked_torque(self.policy, self.policy(observation), self.n)
@@ -313,13 +320,12 @@ class _ArmRecorder:
         ctl["command"].append(action)
 
     def after_step(self, ts: object) -> None:
-        driver = self.task.driver  # type: ignore[attr-defined]
+        driver = self.driver
         ctl = self.ctl
         ctl["motor_command"].append(driver.last_command)  # copies already
         ctl["saturated"].append(driver.saturated)
         ctl["reward"].append(np.float64(ts.reward))  # type: ignore[attr-defined]
-        wind = self.physics.model.opt.wind  # type: ignore[attr-defined]
-        ctl["current"].append(np.array(wind, dtype=float))
+        ctl["current"].append(self.wind.copy())  # float64 already
 
 
 def run_episode(
@@ -369,6 +375,49 @@ def state_row(physics: object) -> np.ndarray:
     """The plant now, as a row of ``ArmPhysics.records()``: time, qpos, qvel, sensordata."""
     data = physics.data.ptr  # type: ignore[attr-defined]
     return np.concatenate([[data.time], data.qpos, data.qvel, data.sensordata])
+
+
+class _PlantWatch:
+    """:func:`state_row` and :func:`check_plant` of one episode's plant, every period.
+
+    The same rows and checks on views of MuJoCo's data made once, after the reset
+    (the bindings make a new array at each attribute read, and the data's arrays stay
+    where they are through an episode): :func:`run_periods` runs both every control
+    period. The row is one buffer, refilled each period.
+
+    Args:
+        physics: the episode's physics, reset.
+    """
+
+    def __init__(self, physics: object) -> None:
+        self.physics = physics
+        data = physics.data.ptr  # type: ignore[attr-defined]
+        self.data = data
+        self.qpos, self.qvel, self.sensordata = data.qpos, data.qvel, data.sensordata
+        self.warnings = data.warning.number
+        nq, nv = len(self.qpos), len(self.qvel)
+        self.row = np.empty(1 + nq + nv + len(self.sensordata))
+        self.parts = slice(1, 1 + nq), slice(1 + nq, 1 + nq + nv), slice(1 + nq + nv, None)
+
+    def keep_row(self) -> np.ndarray:
+        """:func:`state_row` now, into :attr:`row` (which it returns; the next call reuses it)."""
+        row, (qpos, qvel, sensors) = self.row, self.parts
+        row[0] = self.data.time
+        row[qpos] = self.qpos
+        row[qvel] = self.qvel
+        row[sensors] = self.sensordata
+        return row
+
+    def check(self) -> None:
+        """:func:`check_plant`: raise :class:`Divergence` for a non-finite state or a warning."""
+        isfinite = math.isfinite
+        if (
+            all(map(isfinite, self.qpos.tolist()))
+            and all(map(isfinite, self.qvel.tolist()))
+            and not any(self.warnings.tolist())
+        ):
+            return
+        check_plant(self.physics)  # its message (it raises on the same conditions)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -805,15 +805,15 @@ class ArmReference(JointReference):
         i = min(max(bisect.bisect_right(breaks, t) - 1, 0), len(breaks) - 1)
         h = t - breaks[i]
         h2 = h * h
-        powers = np.array(
-            [
-                [h2 * h2 * h, h2 * h2, h2 * h, h2, h, 1.0],
-                [5.0 * h2 * h2, 4.0 * h2 * h, 3.0 * h2, 2.0 * h, 1.0, 0.0],
-                [20.0 * h2 * h, 12.0 * h2, 6.0 * h, 2.0, 0.0, 0.0],
-            ]
-        )
-        q, qd, qdd = powers @ self._coefficients[i]
-        return q, qd, qdd
+        # one flat list reshaped, and the product's rows by index: numpy's nested-list
+        # parsing and array iteration cost more than the product itself
+        powers = np.array([
+            h2 * h2 * h, h2 * h2, h2 * h, h2, h, 1.0,
+            5.0 * h2 * h2, 4.0 * h2 * h, 3.0 * h2, 2.0 * h, 1.0, 0.0,
+            20.0 * h2 * h, 12.0 * h2, 6.0 * h, 2.0, 0.0, 0.0,
+        ]).reshape(3, 6)  # fmt: skip
+        rows = powers @ self._coefficients[i]
+        return rows[0], rows[1], rows[2]
 
     def positions(self, times: np.ndarray) -> np.ndarray:
         """q_d (N, n) [rad] at the times (N,) [s]."""
