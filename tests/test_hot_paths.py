@@ -419,13 +419,14 @@ def test_a_step_samples_its_desired_point_once_for_reward_and_observation(
     env, task = build_environment(exp.env)
     traj = task.reference.traj
     times = []
-    sample = type(traj).sample
+    sample, point = type(traj).sample, type(traj).point  # the line's point alone
 
-    def counted(self: object, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def counted(self: object, t: float) -> np.ndarray:
         times.append(t)
-        return sample(self, t)  # type: ignore[arg-type]
+        return point(self, t)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(type(traj), "sample", counted)
+    monkeypatch.setattr(type(traj), "point", counted)
+    monkeypatch.setattr(type(traj), "sample", lambda *a: pytest.fail("sampled in full"))
     ts = env.reset()
     steps = 30
     for _ in range(steps):
@@ -687,3 +688,40 @@ def test_checked_estimate_takes_and_refuses_what_it_did() -> None:
     for bad in (None, (q,), (q, qd, q), (q, np.ones(4)), ("a", "b"), (q, None), 3.0):
         with pytest.raises(controllers.ControllerOutputError, match="estimate is"):
             controllers.checked_estimate(Estimating(bad), 3)
+
+
+def test_a_trajectorys_point_is_its_samples_first_bit_for_bit() -> None:
+    # the reward and the observation's p_ref take the line's and the circle's point
+    # alone (no derivatives): sample's first, to the bit, before, along and after
+    paths = (
+        trajectories.Line.paper(),
+        trajectories.Line((0.20, -0.10, 0.68), (0.24, 0.10, 0.60), 10.0),
+        trajectories.Circle.paper(),
+        trajectories.Circle((0.1, 0.2, 0.3), 0.05, (0.0, 0.0, 1.0), 7.0, revolutions=2.5),
+    )
+    for traj in paths:
+        ends = [0.0, traj.duration, float(np.nextafter(traj.duration, 0.0))]
+        for t in [*np.linspace(-1.0, traj.duration + 1.0, 4001).tolist(), *ends]:
+            assert traj.point(t).tobytes() == traj.sample(t)[0].tobytes(), (traj, t)
+
+
+def test_the_drivers_saturation_flags_are_the_three_comparisons() -> None:
+    # ActuatorDriver.command flags a joint where its clipped command differs from it
+    # (one comparison) when every range is ordered: numpy's (motor < lo) | (motor > hi)
+    from hydroarm.actuators import ActuatorDriver, ActuatorParams
+
+    params = ActuatorParams(time_constant=0.0, control_period=0.01)
+    ranges = np.array([[-5.0, 5.0], [-2.0, 3.0], [0.0, 0.0], [-np.inf, np.inf]])
+    driver = ActuatorDriver(params, ranges=ranges)
+    lo, hi = ranges.T
+    rng = np.random.default_rng(13)
+    edges = [e * params.gear_ratio for e in (-5.0, 5.0, -2.0, 3.0, 0.0, -0.0)] + [1e308, -1e308]
+    for tau in [*rng.normal(0.0, 600.0, (200, 4)), *(np.full(4, e) for e in edges)]:
+        motor = driver.command(tau)
+        expected = tau / params.gear_ratio
+        np.testing.assert_array_equal(driver.saturated, (expected < lo) | (expected > hi))
+        np.testing.assert_array_equal(motor, np.clip(expected, lo, hi))
+    # a range out of order keeps the three comparisons (0 is below lo = 1: flagged)
+    flipped = ActuatorDriver(params, ranges=np.array([[1.0, 0.0]]))
+    flipped.command(np.zeros(1))
+    assert flipped.saturated.tolist() == [True]

@@ -247,6 +247,9 @@ class ActuatorDriver:
         if ranges is None:
             ranges = motor_range(params, None, 3)
         self._lo, self._hi = np.asarray(ranges, dtype=float).T.copy()
+        # a command is clipped exactly where its clipped value differs from it when
+        # every range is ordered (lo <= hi): one comparison instead of three per period
+        self._ordered = bool(np.all(self._lo <= self._hi))
         self.n = len(self._lo)
         self._queue: deque[np.ndarray] = deque()
         self._saturated = np.zeros(self.n, dtype=bool)
@@ -271,8 +274,10 @@ class ActuatorDriver:
         tau = vector("joint_torque_desired", joint_torque_desired, self.n)
         motor = tau / self._scale
         lo, hi = self._lo, self._hi
-        self._saturated = (motor < lo) | (motor > hi)
-        self._last = clip(motor, lo, hi)
+        last = clip(motor, lo, hi)
+        # (motor is not NaN: tau is finite, the scale positive)
+        self._saturated = last != motor if self._ordered else (motor < lo) | (motor > hi)
+        self._last = last
         if not self._queue:
             return self._last.copy()
         self._queue.append(self._last.copy())

@@ -258,6 +258,14 @@ class Line:
             return np.array(self.end), np.zeros(3), np.zeros(3)
         return a + s * d, sd * d, sdd * d
 
+    def point(self, t: float) -> np.ndarray:
+        """The point p (3,) [m] at time t [s]: :meth:`sample`'s first, no derivatives."""
+        s = quintic(t, self.duration)[0]
+        if s == 1.0:
+            return np.array(self.end)
+        a, d = self._points
+        return a + s * d
+
 
 @register(
     "circle",
@@ -384,6 +392,12 @@ class Circle:
         r = self.radius
         p = centre + r * radial
         return p, r * phid * tangent, r * phidd * tangent - r * phid * phid * radial
+
+    def point(self, t: float) -> np.ndarray:
+        """The point p (3,) [m] at time t [s]: :meth:`sample`'s first, no derivatives."""
+        phi = (2.0 * math.pi * self.revolutions) * quintic(t, self.duration)[0]
+        u, v, _, centre = self._frame
+        return centre + self.radius * (math.cos(phi) * u + math.sin(phi) * v)
 
 
 def task_reference(traj: Trajectory, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

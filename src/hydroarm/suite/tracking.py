@@ -159,7 +159,10 @@ def desired_point(task: base.Task, t: float) -> np.ndarray:
     memo = task.__dict__.get("_desired_point")
     if memo is not None and memo[0] == t and memo[1] is traj:
         return memo[2]
-    p_ref = traj.sample(t)[0]
+    # a trajectory's point alone where it has one (the line's, the circle's): sample's
+    # derivatives are not needed here
+    point = getattr(traj, "point", None)
+    p_ref = traj.sample(t)[0] if point is None else point(t)
     task._desired_point = (t, traj, p_ref)  # type: ignore[attr-defined]
     return p_ref
 
@@ -171,9 +174,9 @@ def arm_observation(task: base.Task, physics: ArmPhysics) -> collections.Ordered
     and the vehicle's task of :mod:`hydroarm.uvms.task`); keys in the module docstring.
     """
     t = float(physics.data.time)
-    end = task.config.duration  # type: ignore[attr-defined]
-    q_ref, qd_ref, qdd_ref = task.reference.sample(min(t, end))  # type: ignore[attr-defined]
-    p_ref = desired_point(task, min(t, end)).copy()
+    t_ref = min(t, task.config.duration)  # type: ignore[attr-defined]
+    q_ref, qd_ref, qdd_ref = task.reference.sample(t_ref)  # type: ignore[attr-defined]
+    p_ref = desired_point(task, t_ref).copy()
     obs = collections.OrderedDict()
     obs["time"] = np.array(t)
     obs["joint_pos"] = task.sensor.measure(physics.joint_angles())  # type: ignore[attr-defined]
