@@ -419,13 +419,14 @@ def test_a_step_samples_its_desired_point_once_for_reward_and_observation(
     env, task = build_environment(exp.env)
     traj = task.reference.traj
     times = []
-    sample = type(traj).sample
+    sample, point = type(traj).sample, type(traj).point  # the line's point alone
 
-    def counted(self: object, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def counted(self: object, t: float) -> np.ndarray:
         times.append(t)
-        return sample(self, t)  # type: ignore[arg-type]
+        return point(self, t)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(type(traj), "sample", counted)
+    monkeypatch.setattr(type(traj), "point", counted)
+    monkeypatch.setattr(type(traj), "sample", lambda *a: pytest.fail("sampled in full"))
     ts = env.reset()
     steps = 30
     for _ in range(steps):
@@ -452,7 +453,9 @@ def test_the_plants_physics_is_dm_controls_with_its_named_indexing_built_on_firs
     ours = env.physics
     theirs = dm_mujoco.Physics.from_model(ours.model)
     assert ours._named is None  # noqa: SLF001 - nothing built yet
-    assert set(vars(ours)) - {"_addresses", "legacy_step"} == set(vars(theirs))  # the env sets
+    # the env sets legacy_step; the rest of the difference is ours, made lazily
+    ours_only = {"_addresses", "legacy_step", "_views", "_reads"}
+    assert set(vars(ours)) - ours_only == set(vars(theirs))
     for name in ("_warnings", "_warnings_before", "_new_warnings"):
         assert getattr(ours, name).shape == getattr(theirs, name).shape, name
     ours.data.qpos[:] = theirs.data.qpos[:] = [0.3, -0.5, 1.1]
@@ -567,3 +570,158 @@ def test_the_look_ahead_is_the_straightforward_computation() -> None:
             refs = q_hat + rng.normal(0.0, 0.01, (3, policy.n))
             got = policy._law_ahead(tau_now, M, *refs)
             assert np.array_equal(got, straightforward(tau_now, M, refs))
+
+
+# --- the environment's floor (bench (d)): the episode loop without a controller ------
+
+
+@pytest.mark.filterwarnings("ignore:The 'warn' function is deprecated")  # dm_control's log
+def test_the_recordings_warning_check_is_dm_controls(caplog: pytest.LogCaptureFixture) -> None:
+    # ArmPhysics.step compares the warning counts' bytes over the steps and only on a
+    # change runs dm_control's check_invalid_state: the same error and message, the same
+    # log under suppress_physics_errors, and no error for warnings from before the steps
+    from dm_control import mujoco as dm_mujoco
+    from dm_control.rl.control import PhysicsError
+
+    from hydroarm.suite import build_environment
+
+    exp = taskfile.load(TASK)
+    env, _ = build_environment(exp.env)
+    ours = env.physics
+    env.reset()
+    ours.start_recording(10)
+    bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    ours.data.warning.number[bad] = 2  # before the steps: not new
+    ours.step(20)
+    assert len(ours.records()) == 2
+    theirs = dm_mujoco.Physics.from_model(ours.model)
+    messages = []
+    for physics in (ours, theirs):
+        physics.data.qvel[:] = np.inf
+        with pytest.raises(PhysicsError) as info:
+            physics.step(20)
+        messages.append(str(info.value))
+    assert messages[0] == messages[1] and "mjWARN_BADQVEL" in messages[0]
+    np.testing.assert_array_equal(ours.data.warning.number, theirs.data.warning.number)
+    ours.data.warning.number[:] = 0  # (a count already at 1 would not rise: not new)
+    ours.data.qvel[:] = np.inf
+    with caplog.at_level("WARNING"), ours.suppress_physics_errors():
+        ours.step(20)  # logged instead
+    assert any("mjWARN_BADQVEL" in r.getMessage() for r in caplog.records)
+
+
+def test_the_arms_readouts_on_views_made_once_are_dm_controls_named_reads() -> None:
+    # joint angles, velocities and the tool's position come from views of the data made
+    # once (slices for consecutive joints): the named indexing's values, new arrays each
+    # call, current after the data changes, and right for joints out of order
+    from hydroarm.suite import build_environment
+
+    for path in (TASK, TASK.parent / "alpha5" / "line_ideal.toml"):
+        exp = taskfile.load(path)
+        env, _ = build_environment(exp.env)
+        physics = env.physics
+        env.reset()
+        joints, site = list(physics.joint_names), physics.tool_site
+        rng = np.random.default_rng(11)
+        for _ in range(3):
+            physics.data.qpos[:] = rng.uniform(-1, 1, physics.model.nq)
+            physics.data.qvel[:] = rng.uniform(-1, 1, physics.model.nv)
+            physics.forward()
+            named = physics.named.data
+            q, qd, p = physics.joint_angles(), physics.joint_velocities(), physics.tool_position()
+            np.testing.assert_array_equal(q, named.qpos[joints])
+            np.testing.assert_array_equal(qd, named.qvel[joints])
+            np.testing.assert_array_equal(p, named.site_xpos[site])
+            assert q.base is None and qd.base is None and p.base is None  # the caller's
+        reverse = tuple(reversed(physics.joint_names))
+        physics.for_arm(reverse, site, reverse)
+        np.testing.assert_array_equal(physics.joint_angles(), named.qpos[list(reverse)])
+        np.testing.assert_array_equal(physics.joint_velocities(), named.qvel[list(reverse)])
+
+
+def test_the_loops_plant_watch_is_state_row_and_check_plant() -> None:
+    # run_periods keeps the period's start and checks the plant on views made once
+    # after the reset: state_row's row, and check_plant's divergences with its messages
+    from hydroarm.suite import build_environment
+
+    exp = taskfile.load(TASK.parent / "alpha5" / "line_ideal.toml")
+    env, _ = build_environment(exp.env)
+    physics = env.physics
+    env.reset()
+    watch = episode._PlantWatch(physics)  # noqa: SLF001 - the loop's own helper
+    for _ in range(3):
+        env.step(np.full(exp.env.n, 0.5))
+        row = watch.keep_row()
+        assert np.array_equal(row, episode.state_row(physics))
+        watch.check()
+    assert watch.keep_row() is row  # one buffer (run_periods copies it on a failure)
+    data = physics.data.ptr
+    for field, value in (("qpos", np.nan), ("qvel", np.inf), ("qvel", -np.inf)):
+        saved = getattr(data, field).copy()
+        getattr(data, field)[1] = value
+        causes = []
+        for check in (watch.check, lambda: episode.check_plant(physics)):
+            with pytest.raises(episode.Divergence) as info:
+                check()
+            causes.append((info.value.time, info.value.cause))
+        assert causes[0] == causes[1] and "non-finite" in causes[0][1]
+        getattr(data, field)[:] = saved
+    data.warning.number[int(mujoco.mjtWarning.mjWARN_CONTACTFULL)] = 1
+    with pytest.raises(episode.Divergence, match="MuJoCo warned: mjWARN_CONTACTFULL"):
+        watch.check()
+
+
+def test_checked_estimate_takes_and_refuses_what_it_did() -> None:
+    # the estimate is unpacked, then converted (no generator): the same arrays, and the
+    # same values refused
+    class Estimating:
+        def __init__(self, value: object) -> None:
+            self.estimate = value
+
+    q, qd = np.arange(3.0), np.ones(3)
+    q_hat, qd_hat = controllers.checked_estimate(Estimating((q, qd)), 3)
+    assert np.array_equal(q_hat, q) and np.array_equal(qd_hat, qd)
+    rows = controllers.checked_estimate(Estimating(np.stack([q, qd])), 3)  # two rows
+    assert np.array_equal(rows[0], q) and np.array_equal(rows[1], qd)
+    ints = controllers.checked_estimate(Estimating(([1, 2, 3], [0, 0, 0])), 3)
+    assert ints[0].dtype == ints[1].dtype == np.float64
+    for bad in (None, (q,), (q, qd, q), (q, np.ones(4)), ("a", "b"), (q, None), 3.0):
+        with pytest.raises(controllers.ControllerOutputError, match="estimate is"):
+            controllers.checked_estimate(Estimating(bad), 3)
+
+
+def test_a_trajectorys_point_is_its_samples_first_bit_for_bit() -> None:
+    # the reward and the observation's p_ref take the line's and the circle's point
+    # alone (no derivatives): sample's first, to the bit, before, along and after
+    paths = (
+        trajectories.Line.paper(),
+        trajectories.Line((0.20, -0.10, 0.68), (0.24, 0.10, 0.60), 10.0),
+        trajectories.Circle.paper(),
+        trajectories.Circle((0.1, 0.2, 0.3), 0.05, (0.0, 0.0, 1.0), 7.0, revolutions=2.5),
+    )
+    for traj in paths:
+        ends = [0.0, traj.duration, float(np.nextafter(traj.duration, 0.0))]
+        for t in [*np.linspace(-1.0, traj.duration + 1.0, 4001).tolist(), *ends]:
+            assert traj.point(t).tobytes() == traj.sample(t)[0].tobytes(), (traj, t)
+
+
+def test_the_drivers_saturation_flags_are_the_three_comparisons() -> None:
+    # ActuatorDriver.command flags a joint where its clipped command differs from it
+    # (one comparison) when every range is ordered: numpy's (motor < lo) | (motor > hi)
+    from hydroarm.actuators import ActuatorDriver, ActuatorParams
+
+    params = ActuatorParams(time_constant=0.0, control_period=0.01)
+    ranges = np.array([[-5.0, 5.0], [-2.0, 3.0], [0.0, 0.0], [-np.inf, np.inf]])
+    driver = ActuatorDriver(params, ranges=ranges)
+    lo, hi = ranges.T
+    rng = np.random.default_rng(13)
+    edges = [e * params.gear_ratio for e in (-5.0, 5.0, -2.0, 3.0, 0.0, -0.0)] + [1e308, -1e308]
+    for tau in [*rng.normal(0.0, 600.0, (200, 4)), *(np.full(4, e) for e in edges)]:
+        motor = driver.command(tau)
+        expected = tau / params.gear_ratio
+        np.testing.assert_array_equal(driver.saturated, (expected < lo) | (expected > hi))
+        np.testing.assert_array_equal(motor, np.clip(expected, lo, hi))
+    # a range out of order keeps the three comparisons (0 is below lo = 1: flagged)
+    flipped = ActuatorDriver(params, ranges=np.array([[1.0, 0.0]]))
+    flipped.command(np.zeros(1))
+    assert flipped.saturated.tolist() == [True]
