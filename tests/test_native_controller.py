@@ -22,7 +22,7 @@ import scipy.linalg
 from hydroarm import episode, experiment, native, stability, taskfile
 from hydroarm._checks import NonFiniteError
 from hydroarm.drive import DriveModel
-from hydroarm.observer import PredictorObserver, SampledGains
+from hydroarm.observer import ModelIntegrator, PredictorObserver, SampledGains
 
 ROOT = Path(__file__).resolve().parents[1]
 ALPHA = ROOT / "tasks" / "alpha5"
@@ -104,6 +104,39 @@ def test_reading_the_objects_mid_episode_hands_the_state_over_and_back() -> None
     mass = policy.payload_estimate
     assert policy.payload.mass == mass
     assert policy.model.payload is not None and policy.model.payload.mass == mass
+
+
+@needs_native
+def test_a_model_replaced_mid_episode_is_run_in_python_from_then_on() -> None:
+    """use_integrator after the start (a moving base's model, say) ends the native period."""
+    exp = _experiment("line_disturbed", duration=1.0, prediction="frozen")
+    plain, _ = episode.run_episode(exp.env, experiment.make_policy(exp, "mrc"))
+    policy = experiment.make_policy(exp, "mrc")
+    calls = [0]
+
+    class Swapping:
+        def reset(self, obs: dict) -> None:
+            policy.reset(obs)
+
+        def __call__(self, obs: dict) -> np.ndarray:
+            calls[0] += 1
+            if calls[0] == 50:  # an integrator of the same model, a new object
+                pred = policy.predictor
+                pred.use_integrator(
+                    ModelIntegrator(
+                        pred.model, timestep=pred.period / pred.substeps, integrator="mujoco"
+                    )
+                )
+            return policy(obs)
+
+        @property
+        def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+            return policy.estimate
+
+    swapped, _ = episode.run_episode(exp.env, Swapping())
+    assert policy.native_reason is not None  # Python since the swap
+    assert np.max(np.abs(swapped.q - plain.q)) <= 1e-9
+    assert np.max(np.abs(swapped.command - plain.command)) <= 1e-9
 
 
 def test_the_paper_arm_and_the_pd_observer_run_in_python() -> None:

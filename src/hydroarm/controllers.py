@@ -247,6 +247,7 @@ class ObserverController:
         self._native: NativePeriod | None = None
         self._native_period: NativePeriod | None = None
         self._native_loaded = False
+        self._native_dropped: str | None = None
         self.native = bool(native)
         if observer_init not in OBSERVER_INITS:
             raise ParameterError(
@@ -314,6 +315,8 @@ class ObserverController:
             return None
         if not self.native:
             return "native is off"
+        if self._native_dropped is not None:
+            return self._native_dropped
         reason = unsupported(self._predictor, self._model, command_filter=self.command_filter)
         if reason is None and native_controller.library() is None:
             return f"the native library is unavailable ({native.unavailable_reason()})"
@@ -326,10 +329,15 @@ class ObserverController:
     def _bind_native(self) -> None:
         """Use the native period from this reset on, where it applies."""
         self._native = None
+        self._native_dropped = None
         if not self.native:
             return
         if unsupported(self._predictor, self._model, command_filter=self.command_filter):
             return
+        assert self._predictor is not None
+        stale = self._native_period
+        if stale is not None and stale.integrator is not self._predictor.model_integrator:
+            self._native_period = None  # built for a model replaced since
         if self._native_period is None:
             lib = native_controller.library()
             if lib is None:
@@ -377,10 +385,17 @@ class ObserverController:
 
     def _native_call(self, obs: Mapping[str, Any]) -> np.ndarray:
         """One period in C (see :mod:`hydroarm.native_controller`)."""
+        native_period = self._native
+        assert native_period is not None and self._predictor is not None
+        if self._predictor.model_integrator is not native_period.integrator:
+            # the model was replaced (PredictorObserver.use_integrator): Python from now on
+            if self._stale:
+                self._sync()
+            self._native = None
+            self._native_dropped = "its model was replaced after the start (use_integrator)"
+            return type(self).__call__(self, obs)  # type: ignore[operator]
         if self._stale is False and not self._native_loaded:
             self._native_load()
-        native_period = self._native
-        assert native_period is not None
         t = obs["time"]
         if self._last_time is not None:
             dt = t - self._last_time

@@ -222,6 +222,8 @@ class NativePeriod:
             self._view(name, n)[:] = values
         integrator = predictor.model_integrator
         assert isinstance(integrator, ModelIntegrator) and integrator.mujoco is not None
+        #: the integrator whose model and data the context points to
+        self.integrator = integrator
         self._models = integrator.mujoco  # kept alive with the context's pointers
         m, d_step, d_terms = self._models
         c.m, c.dstep, c.dterms = m._address, d_step._address, d_terms._address
