@@ -196,8 +196,9 @@ def model_work_per_period(exp: taskfile.Experiment) -> tuple[float, float]:
     (RK4 steps of its MuJoCo model, evaluations of M and b): the observer's
     re-prediction through the latency and the law's look-ahead each run ``substeps``
     RK4 steps ("rk4" prediction; work of the plant's kind) or one M and b evaluation
-    ("frozen"). Counted on the Python period (``native = false``), which makes the
-    same MuJoCo calls as the native one.
+    ("frozen"). Counted on the Python period (``native = false``); the native one
+    makes the same calls but one (it reuses the estimate's M and b for the frozen
+    look-ahead).
     """
     count = [0, 0]
     steps = observer.ModelIntegrator.steps
