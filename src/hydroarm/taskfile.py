@@ -33,7 +33,9 @@ A task file names every knob of a run. Its tables and keys (units in brackets):
                   command_filter [Hz] (0: none), command_filter_order,
                   payload_adaptation, payload_known (true | false),
                   payload_time_constant [s], structure ("reference" | "luenberger"),
-                  substeps, pid_anti_windup, observer_init, observer_integrator
+                  substeps, prediction ("rk4" | "frozen"), native (true | false: the
+                  period in C where it applies), pid_anti_windup, observer_init,
+                  observer_integrator
                   (see hydroarm.controllers.ControllerOptions; defaults: the working
                   design, ControllerOptions.paper() the paper's literal reading);
                   gains ("table" | "design": the MRC's and PID's gains designed for
