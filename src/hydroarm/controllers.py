@@ -776,9 +776,9 @@ class ControllerOptions:
             default: ``substeps`` RK4 steps of the model, the exact prediction the
             loop's analysis assumes) or "frozen" (one step with M and b held at the
             period's start and the drive's lag exact,
-            :meth:`~hydroarm.observer.PredictorObserver.frozen_step`: a fifth of
-            the model evaluations of one RK4 step; analysed as run by
-            :func:`hydroarm.stability.frozen_model`).
+            :meth:`~hydroarm.observer.PredictorObserver.frozen_step`: one
+            evaluation of M and b per prediction where ``substeps`` RK4 steps make
+            four each; analysed as run by :func:`hydroarm.stability.frozen_model`).
         pid_anti_windup: conditional integration in the PID.
         observer_init: where the estimate starts, "measurement" or "reference".
         observer_integrator: where the controller's model is evaluated: "mujoco" (the
