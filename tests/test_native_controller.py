@@ -74,6 +74,26 @@ def test_the_native_period_runs_the_python_controllers_episode(
 
 
 @needs_native
+def test_the_six_joint_arm_runs_the_same_episode_in_c() -> None:
+    """generic6's disturbed line (n = 6, its own payload body and tool site)."""
+    runs = []
+    for use_native in (False, True):
+        exp = taskfile.load(ROOT / "tasks" / "generic6" / "line_disturbed.toml")
+        exp = dataclasses.replace(
+            exp,
+            env=dataclasses.replace(exp.env, duration=2.0),
+            options=dataclasses.replace(exp.options, native=use_native),
+        )
+        policy = experiment.make_policy(exp, "mrc")
+        ep, _ = episode.run_episode(exp.env, policy)
+        assert (policy.native_reason is None) == use_native
+        runs.append(ep)
+    assert runs[0].q.shape[1] == 6
+    assert np.max(np.abs(runs[0].q - runs[1].q)) <= 1e-9
+    assert np.max(np.abs(runs[0].command - runs[1].command)) <= 1e-9
+
+
+@needs_native
 def test_reading_the_objects_mid_episode_hands_the_state_over_and_back() -> None:
     """A read of ``predictor`` syncs the objects; the next period loads them again."""
     exp = _experiment("line_disturbed", duration=2.0, prediction="frozen")

@@ -317,7 +317,12 @@ class ObserverController:
             return "native is off"
         if self._native_dropped is not None:
             return self._native_dropped
-        reason = unsupported(self._predictor, self._model, command_filter=self.command_filter)
+        reason = unsupported(
+            self._predictor,
+            self._model,
+            command_filter=self.command_filter,
+            arm=self._nominal_arm if self._payload is not None else None,
+        )
         if reason is None and native_controller.library() is None:
             return f"the native library is unavailable ({native.unavailable_reason()})"
         return reason
@@ -332,7 +337,12 @@ class ObserverController:
         self._native_dropped = None
         if not self.native:
             return
-        if unsupported(self._predictor, self._model, command_filter=self.command_filter):
+        if unsupported(
+            self._predictor,
+            self._model,
+            command_filter=self.command_filter,
+            arm=self._nominal_arm if self._payload is not None else None,
+        ):
             return
         assert self._predictor is not None
         stale = self._native_period

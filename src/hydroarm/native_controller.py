@@ -145,8 +145,16 @@ def unsupported(
     model: object,
     *,
     command_filter: object = None,
+    arm: object = None,
 ) -> str | None:
-    """Why the native period cannot run this controller, or None if it can."""
+    """Why the native period cannot run this controller, or None if it can.
+
+    Args:
+        predictor: the controller's predictor observer (None: the PD observer's).
+        model: the model it carries.
+        command_filter: its command filter, if any.
+        arm: the nominal arm (the payload regressor's kinematics), if it estimates one.
+    """
     if predictor is None:
         return "it runs the paper's PD observer (the native period is the predictor's)"
     if command_filter is not None:
@@ -162,6 +170,8 @@ def unsupported(
         return f"it compensates {predictor.measurement_delay} samples, {MAX_DELAY} or more"
     if integrator.mujoco[0].nv != predictor.n:
         return "its model has degrees of freedom besides the joints"
+    if isinstance(arm, ArmModel) and arm.model.nv != predictor.n:
+        return "its arm's file has degrees of freedom besides the chain's joints"
     return None
 
 
