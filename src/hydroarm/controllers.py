@@ -407,13 +407,7 @@ class ObserverController:
         if self._stale is False and not self._native_loaded:
             self._native_load()
         t = obs["time"]
-        if self._last_time is not None:
-            dt = t - self._last_time
-            if abs(dt - self.period) > 1e-6 * max(1.0, self.period):
-                raise ValueError(
-                    f"controller called {dt:.6g} s after the previous sample; "
-                    f"it must be called every period = {self.period:.6g} s"
-                )
+        self._check_timing(t)
         try:
             command = native_period.step(
                 obs["joint_pos"], obs["q_ref"], obs["qd_ref"], obs["qdd_ref"]
@@ -463,10 +457,8 @@ class ObserverController:
             return self._native.mass  # type: ignore[union-attr]
         return self._payload.mass
 
-    def _step_in(self, obs: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if not self._ready:
-            raise RuntimeError("call reset(obs) before the first command")
-        t, q_meas, q_ref, qd_ref, qdd_ref = _observation(obs, self.n)
+    def _check_timing(self, t: float) -> None:
+        """Refuse a sample that does not come one ``period`` after the previous one."""
         if self._last_time is not None:
             dt = t - self._last_time
             if abs(dt - self.period) > 1e-6 * max(1.0, self.period):
@@ -474,6 +466,12 @@ class ObserverController:
                     f"controller called {dt:.6g} s after the previous sample; "
                     f"it must be called every period = {self.period:.6g} s"
                 )
+
+    def _step_in(self, obs: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if not self._ready:
+            raise RuntimeError("call reset(obs) before the first command")
+        t, q_meas, q_ref, qd_ref, qdd_ref = _observation(obs, self.n)
+        self._check_timing(t)
         self._last_time = t
         self.observer.correct(q_meas)
         self._estimate = self.observer.estimate
