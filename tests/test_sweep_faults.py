@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _sweep_sizes import LONG_SWEEP, LONG_SWEEP_EPISODES
 
 from hydroarm import cli, sweeps
 
@@ -481,7 +482,7 @@ def test_a_real_full_disk(tmp_path, capsys):
 
 @needs_proc
 def test_the_workers_of_a_sigkilled_sweep_exit(tmp_path):
-    spec = _spec(tmp_path, 'replicates = 40\n[set]\n"task.duration" = 0.5\n')
+    spec = _spec(tmp_path, LONG_SWEEP)
     out = tmp_path / "out"
     db = out / sweeps.STORE_NAME
     cmd = _cli("sweep", str(spec), "--out", str(out), "--workers", "2", "--quiet")
@@ -516,7 +517,7 @@ def test_the_workers_of_a_sigkilled_sweep_exit(tmp_path):
 
 
 def test_an_interrupted_first_sweep_leaves_episodes_csv_of_what_is_done(tmp_path):
-    spec = _spec(tmp_path, 'replicates = 40\n[set]\n"task.duration" = 0.5\n')
+    spec = _spec(tmp_path, LONG_SWEEP)
     out = tmp_path / "out"
     db = out / sweeps.STORE_NAME
     csv_path = out / sweeps.CSV_NAME
@@ -536,6 +537,6 @@ def test_an_interrupted_first_sweep_leaves_episodes_csv_of_what_is_done(tmp_path
             proc.wait()
     assert proc.returncode == 130, err.decode()
     stored = _stored_idx(db)
-    assert 2 <= len(stored) < 80
+    assert 2 <= len(stored) < LONG_SWEEP_EPISODES
     assert _csv_idx(csv_path) == stored  # every stored episode, written on the interrupt
     assert not list(out.glob(".episodes.*"))  # no temporary file left

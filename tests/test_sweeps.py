@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _sweep_sizes import LONG_SWEEP, LONG_SWEEP_EPISODES
 
 from hydroarm import stats, sweeps
 
@@ -505,7 +506,7 @@ def _group_alive(pgid: int) -> bool:
 
 
 def test_sigterm_stops_the_workers_and_exits_143(tmp_path):
-    spec = _spec(tmp_path, 'replicates = 40\n[set]\n"task.duration" = 0.5\n')
+    spec = _spec(tmp_path, LONG_SWEEP)
     out = tmp_path / "out"
     db = out / sweeps.STORE_NAME
     cmd = [sys.executable, "-m", "hydroarm.cli", "sweep", str(spec), "--out", str(out)]
@@ -539,6 +540,6 @@ def test_sigterm_stops_the_workers_and_exits_143(tmp_path):
         rows = conn.execute("SELECT idx, status, metrics FROM episodes").fetchall()
     finally:
         conn.close()
-    assert 2 <= len(rows) < 80
+    assert 2 <= len(rows) < LONG_SWEEP_EPISODES
     assert len({r[0] for r in rows}) == len(rows)
     assert all(status == "ok" and metrics != "{}" for _, status, metrics in rows)
