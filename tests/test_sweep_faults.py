@@ -43,6 +43,16 @@ def _spec(tmp_path: Path, body: str, name: str = "spec.toml") -> Path:
     return path
 
 
+def _sigint_as_in_a_terminal() -> None:
+    """In the child, before it runs: SIGINT at its default, as a terminal's Ctrl-C finds it.
+
+    A shell starts its background jobs with SIGINT ignored, and children inherit
+    that: under ``make test &`` (or a CI runner that does so) the sweep would rightly
+    ignore the test's SIGINT and run to its end (Python keeps an inherited SIG_IGN).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _cli(*argv: str) -> list[str]:
     return [sys.executable, "-m", "hydroarm.cli", *argv]
 
@@ -523,7 +533,12 @@ def test_an_interrupted_first_sweep_leaves_episodes_csv_of_what_is_done(tmp_path
     csv_path = out / sweeps.CSV_NAME
     cmd = _cli("sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet")
     proc = subprocess.Popen(
-        cmd, env=ENV, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+        cmd,
+        env=ENV,
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=_sigint_as_in_a_terminal,
     )
     try:
         # written while it runs, not only at the end

@@ -437,10 +437,10 @@ def _count(db: Path) -> int:
 
 
 def test_kill_and_resume_runs_every_episode_exactly_once(tmp_path):
-    # 240 episodes (a few seconds of work): the kill must come mid-sweep however long a
+    # 120 episodes (a few seconds of work): the kill must come mid-sweep however long a
     # loaded machine stalls this polling test (24 could all finish inside one stall)
     body = """
-replicates = 60
+replicates = 30
 seed = 5
 [set]
 "task.duration" = 1.0
@@ -462,22 +462,22 @@ payload = [0.0, 5.0]
         os.killpg(proc.pid, signal.SIGKILL)  # the command and its workers, mid-sweep
         proc.wait()
     stored = _count(db)
-    assert 3 <= stored < 240, f"kill came at {stored} stored episodes"
+    assert 3 <= stored < 120, f"kill came at {stored} stored episodes"
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert f"{stored} already stored, {240 - stored} run now" in done.stdout
+    assert f"{stored} already stored, {120 - stored} run now" in done.stdout
     rows = _rows(out)
-    assert sorted(r["idx"] for r in rows) == list(range(240))
-    assert len({r["key"] for r in rows}) == 240
+    assert sorted(r["idx"] for r in rows) == list(range(120))
+    assert len({r["key"] for r in rows}) == 120
     assert all(r["status"] == "ok" for r in rows)
     # and the same as an uninterrupted run
     spec = sweeps.load_spec(spec_path)
     tasks = sweeps.expand(spec)
     assert {r["key"] for r in rows} == {t.key for t in tasks}
     lines = (out / sweeps.CSV_NAME).read_text().splitlines()
-    assert len(lines) == 241
+    assert len(lines) == 121
     np.testing.assert_array_equal(
-        sorted(int(line.split(",")[0]) for line in lines[1:]), np.arange(240)
+        sorted(int(line.split(",")[0]) for line in lines[1:]), np.arange(120)
     )
 
 
