@@ -86,3 +86,22 @@ def test_advance_steps_is_advance_repeated_bit_for_bit(lag: float) -> None:
     if lag:  # and the lag's closed form: τ_a(t) = c + (τ_a(0) − c) e^(−t/τ)
         target = 0.95 * command
         np.testing.assert_allclose(end, target + (tau_a - target) * np.exp(-0.1 / lag))
+
+
+def test_command_sensitivity_is_the_lag_step_integrated_once_and_twice() -> None:
+    """s_v = ∫₀ᵀ (1 − e^(−t/τ)) dt, s_q = ∫₀ᵀ ∫₀ᵗ (1 − e^(−s/τ)) ds dt (quadrature)."""
+    import math
+
+    from scipy.integrate import quad
+
+    from hydroarm.drive import command_sensitivity
+
+    for T, lag in ((0.01, 0.02), (0.1, 0.2), (0.1, 0.0)):
+        alpha, s_q, s_v = command_sensitivity(T, lag)
+
+        def step(t: float, lag: float = lag) -> float:
+            return 1.0 - math.exp(-t / lag) if lag > 0.0 else 1.0
+
+        assert alpha == (math.exp(-T / lag) if lag > 0.0 else 0.0)
+        assert s_v == pytest.approx(quad(step, 0.0, T)[0], rel=1e-10)
+        assert s_q == pytest.approx(quad(lambda t: quad(step, 0.0, t)[0], 0.0, T)[0], rel=1e-8)

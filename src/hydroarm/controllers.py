@@ -317,15 +317,19 @@ class ObserverController:
             return "native is off"
         if self._native_dropped is not None:
             return self._native_dropped
-        reason = unsupported(
+        reason = self._unsupported()
+        if reason is None and native_controller.library() is None:
+            return f"the native library is unavailable ({native.unavailable_reason()})"
+        return reason
+
+    def _unsupported(self) -> str | None:
+        """Why the native period cannot run this controller (None: it can)."""
+        return unsupported(
             self._predictor,
             self._model,
             command_filter=self.command_filter,
             arm=self._nominal_arm if self._payload is not None else None,
         )
-        if reason is None and native_controller.library() is None:
-            return f"the native library is unavailable ({native.unavailable_reason()})"
-        return reason
 
     def _law_settings(self) -> LawSettings:
         """The law's part of the period, for the native period (each controller's own)."""
@@ -337,12 +341,7 @@ class ObserverController:
         self._native_dropped = None
         if not self.native:
             return
-        if unsupported(
-            self._predictor,
-            self._model,
-            command_filter=self.command_filter,
-            arm=self._nominal_arm if self._payload is not None else None,
-        ):
+        if self._unsupported():
             return
         assert self._predictor is not None
         stale = self._native_period

@@ -234,6 +234,24 @@ class CommandFilter:
         return x.copy()
 
 
+def command_sensitivity(period: float, lag: float) -> tuple[float, float, float]:
+    """(α, s_q [s²], s_v [s]) of a first-order lag τ = ``lag`` [s] over one period T [s].
+
+    α = e^(−T/τ) is the share of the torque left after T; a command change Δc held
+    over T moves the torque by kΔc(1 − e^(−t/τ)), whose integral over the period is
+    s_v = T − τ(1 − α) and double integral s_q = T²/2 − τT + τ²(1 − α) (with the
+    inertia held, the velocity moves by M⁻¹kΔc·s_v and the position by M⁻¹kΔc·s_q).
+    Without lag (τ = 0): α = 0, s_v = T, s_q = T²/2. The predictor, its frozen step
+    and the loop's analysis all take these from here.
+    """
+    T = float(period)
+    if lag == 0.0:
+        return 0.0, 0.5 * T * T, T
+    alpha = math.exp(-T / lag)
+    one = 1.0 - alpha
+    return alpha, 0.5 * T * T - lag * T + lag * lag * one, T - lag * one
+
+
 def filter_pole(cutoff: float, period: float) -> float:
     """The pole a = exp(−2π f_c T) of one :class:`CommandFilter` stage (f_c [Hz], T [s])."""
     return math.exp(-2.0 * math.pi * cutoff * period)

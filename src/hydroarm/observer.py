@@ -48,7 +48,7 @@ import numpy as np
 from hydroarm import plant
 from hydroarm._checks import NonFiniteError, all_finite, triple, vector
 from hydroarm.arms.model import ArmModel, with_payload
-from hydroarm.drive import DriveModel
+from hydroarm.drive import DriveModel, command_sensitivity
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.params import ParameterError
 
@@ -949,11 +949,8 @@ class PredictorObserver:
         by M⁻¹kΔc·s_q, s_v = T − τ(1 − α), s_q = T²/2 − τT + τ²(1 − α), α = e^(−T/τ)
         (s_v = T, s_q = T²/2 without lag).
         """
-        T, tau = self.period, self.drive.lag
-        if tau == 0.0:
-            return 0.5 * T * T, T
-        one = 1.0 - self.drive.alpha
-        return 0.5 * T * T - tau * T + tau * tau * one, T - tau * one
+        _, s_q, s_v = command_sensitivity(self.period, self.drive.lag)
+        return s_q, s_v
 
     def set_joint_torque(self, joint_torque: np.ndarray) -> None:
         """Start with the drive at ``joint_torque`` (n,) [N·m] instead of idle.

@@ -96,7 +96,7 @@ from hydroarm.controllers import (
     controller_model,
     predictor_gains,
 )
-from hydroarm.drive import DriveModel, filter_pole
+from hydroarm.drive import DriveModel, command_sensitivity, filter_pole
 from hydroarm.dynamics import AnalyticModel
 from hydroarm.observer import (
     ObserverGains,
@@ -255,11 +255,7 @@ def frozen_model(
     n = lin.mass.shape[0]
     T = float(period)
     z, eye = np.zeros((n, n)), np.eye(n)
-    if lag > 0.0:
-        alpha = math.exp(-T / lag)
-        s_v, s_q = T - lag * (1.0 - alpha), 0.5 * T * T - lag * T + lag * lag * (1.0 - alpha)
-    else:
-        alpha, s_v, s_q = 0.0, T, 0.5 * T * T
+    alpha, s_q, s_v = command_sensitivity(T, lag)
     half = 0.5 * T * T
     # rows of δq⁺ and δq̇⁺ per unit of a (the held acceleration) and of g (the lag's)
     a_of_state = np.hstack([-minv @ lin.stiffness, -minv @ lin.damping, z])
@@ -733,14 +729,9 @@ class LoopMap:
             **{"mrc.K_P": s.mrc.K_P, "mrc.K_D": s.mrc.K_D, "observer l_q": gains.l_q},
         )
         self.kp, self.kd = np.array(s.mrc.K_P), np.array(s.mrc.K_D)
-        self.alpha = math.exp(-T / s.lag) if s.lag > 0.0 else 0.0
+        self.alpha, s_q, s_v = command_sensitivity(T, s.lag)
         self.k = float(s.drive_gain)
-        one = 1.0 - self.alpha
-        self.sensitivity = (
-            (0.5 * T * T - s.lag * T + s.lag * s.lag * one, T - s.lag * one)
-            if s.lag > 0.0
-            else (0.5 * T * T, T)
-        )
+        self.sensitivity = (s_q, s_v)
         sizes = {
             "plant": 3 * nj,
             "sensor": nj * self.ns,
