@@ -532,6 +532,16 @@ CASES: dict[str, Case] = {
         2,
         ("--heave-iterations", ">= 0"),
     ),
+    "identify --max-iterations 1": Case(
+        ("identify", "--max-iterations", "1", "--out", "{out}.toml", "--quiet"),
+        2,
+        ("--max-iterations", ">= 2"),
+    ),
+    "identify --heave-iterations 1": Case(
+        ("identify", "--heave-iterations", "1", "--out", "{out}.toml", "--quiet"),
+        2,
+        ("--heave-iterations 1 takes no step", "give 0"),
+    ),
     "identify a test trial in training": Case(
         ("identify", "--trials", "003-0", "012-0", "--out", "{out}.toml", "--quiet"),
         2,

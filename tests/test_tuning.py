@@ -173,3 +173,47 @@ def test_matching_objective_is_the_squared_log_ratio(tmp_path, monkeypatch):
     value["v"] = 0.02
     assert obj(x) == pytest.approx(1.0)
     assert tuning.Objective("mrc", names, spec.scenarios, "task_ise", 100.0)(x) == 0.02
+
+
+@pytest.mark.parametrize(
+    "spec_name, record",
+    [
+        ("tune_paper.toml", "docs/tuning/tuning.json"),
+        ("tune_matched_pid.toml", "docs/tuning/matched_pid/tuning.json"),
+    ],
+)
+def test_the_recorded_tuning_runs_are_what_the_code_gives_now(spec_name, record):
+    """docs/tuning.md's records hold for this code: the matched run's targets (the MRC's
+    ideal ISE), every Taguchi run's objective and each recorded best point's objective
+    come out of fresh episodes.
+
+    The Taguchi runs near the stability limit are chaotic (docs/tuning.md, "Reproducing
+    the runs"): a change of the plant or the controllers at rounding level can move one,
+    and with it the brackets and the whole search. Then this fails until the runs are
+    recorded again with the shipped specs (the commands in docs/tuning.md).
+    """
+    import json
+
+    spec = tuning.load_spec(ROOT / "tasks" / spec_name)
+    results = json.loads((ROOT / record).read_text())
+    assert [r["controller"] for r in results] == list(spec.controllers)
+    rerun = f"stale record {record}: rerun hydroarm tune tasks/{spec_name} (docs/tuning.md)"
+    for r in results:
+        targets = r.get("targets")
+        if spec.match is not None:
+            got = tuning.match_targets(spec)
+            np.testing.assert_allclose(got, targets, rtol=1e-9, err_msg=rerun)
+        factors = spec.ranges[r["controller"]]
+        names = tuple(f[0] for f in factors)
+        assert tuple(r["names"]) == names
+        objective = tuning.Objective(
+            r["controller"], names, spec.scenarios, spec.metric, spec.penalty, targets=targets
+        )
+        lo, hi = np.log10([f[1] for f in factors]), np.log10([f[2] for f in factors])
+        levels = np.stack([lo, 0.5 * (lo + hi), hi], axis=1)
+        arr = tuning.orthogonal_array(len(factors))
+        taguchi = [objective(levels[np.arange(len(factors)), row]) for row in arr]
+        np.testing.assert_allclose(taguchi, r["taguchi_objective"], rtol=1e-9, err_msg=rerun)
+        best = objective(r["best_x"])
+        np.testing.assert_allclose(best, r["best_objective"], rtol=1e-9, err_msg=rerun)
+        assert r["best_objective"] <= min(r["taguchi_objective"])

@@ -520,6 +520,9 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from hydroarm import outputs
     from hydroarm.hinsdale import data, identify
 
+    if args.heave_iterations == 1:
+        raise UsageError("--heave-iterations 1 takes no step (the one evaluation is the start): "
+                         "give 0 (no heave stage) or 2 or more")  # fmt: skip
     folder = Path(args.data) if args.data else data.shipped_folder()
     train = [data.check_code(c) for c in (args.trials or data.TRAINING)]
     test = [data.check_code(c) for c in (args.test or data.TEST)]
@@ -738,15 +741,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="the task-file table to write (.toml)")
     p.add_argument(
         "--max-iterations",
-        type=_number(int, 1),
+        type=_number(int, 2),
         default=6,
-        help="the attitude stage's Jacobians at most (6)",
+        help="the attitude stage's least-squares evaluations at most, the start's "
+        "included, each with its Jacobian: >= 2, as 1 takes no step (6)",
     )
     p.add_argument(
         "--heave-iterations",
         type=_number(int, 0),
         default=8,
-        help="the heave stage's Jacobians at most (8; 0: no heave stage)",
+        help="the heave stage's evaluations at most, as --max-iterations (8; 0: no heave stage)",
     )
     p.add_argument(
         "--trim",

@@ -12,7 +12,9 @@ Conventions:
   initial errors are compensated in the first seconds) and integrate from the first
   of them.
 * Torques: peak = largest |τ_i| over joints and samples, RMS = time-weighted RMS of
-  ‖τ‖ over the joints, both for the joint torque and the motor command [N·m].
+  ‖τ‖ over the joints, both for the joint torque and the motor command [N·m]. The
+  peak is one joint's, the RMS the norm's over all of them, so the RMS can exceed the
+  peak (up to √n times: every joint held at its limit).
 * Saturation: the fraction of samples in which at least one joint's |motor command|
   is at the limit (within a relative 1e-9), and the same per joint.
 

@@ -7,6 +7,7 @@ gathers its numbers for the station-line task and formats them.
 
 from __future__ import annotations
 
+import argparse
 from collections.abc import Sequence
 from typing import Any
 
@@ -254,8 +255,13 @@ def markdown(data: dict[str, Any] | None = None) -> str:
     return "\n".join(out) + "\n"
 
 
-def main() -> None:
-    """Print the report as markdown."""
+def main(argv: Sequence[str] | None = None) -> None:
+    """Print the report as markdown (``--help``: its usage; it takes no other argument)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m hydroarm.reports.uvms_stability",
+        description="Print the UVMS stability tables (docs/uvms_stability.md) as markdown.",
+    )
+    parser.parse_args(argv)
     print(markdown())
 
 
