@@ -184,13 +184,14 @@ def test_matching_objective_is_the_squared_log_ratio(tmp_path, monkeypatch):
 )
 def test_the_recorded_tuning_runs_are_what_the_code_gives_now(spec_name, record):
     """docs/tuning.md's records hold for this code: the matched run's targets (the MRC's
-    ideal ISE), every Taguchi run's objective and each recorded best point's objective
-    come out of fresh episodes.
+    ideal ISE) and each recorded best point's objective come out of fresh episodes.
 
-    The Taguchi runs near the stability limit are chaotic (docs/tuning.md, "Reproducing
-    the runs"): a change of the plant or the controllers at rounding level can move one,
-    and with it the brackets and the whole search. Then this fails until the runs are
-    recorded again with the shipped specs (the commands in docs/tuning.md).
+    Both are well conditioned (a 1e-13 change of the log-gains moves a best point's
+    objective by 4e-12 or less), so this should hold on another machine too. Most
+    Taguchi runs are not (the same change moves them by up to a factor of 50: the sampled
+    loop near or past its stability limit is chaotic; docs/tuning.md, "Reproducing the
+    runs"), so they are not compared: their bits, and with them the search's path, are
+    this machine's.
     """
     import json
 
@@ -203,17 +204,11 @@ def test_the_recorded_tuning_runs_are_what_the_code_gives_now(spec_name, record)
         if spec.match is not None:
             got = tuning.match_targets(spec)
             np.testing.assert_allclose(got, targets, rtol=1e-9, err_msg=rerun)
-        factors = spec.ranges[r["controller"]]
-        names = tuple(f[0] for f in factors)
+        names = tuple(f[0] for f in spec.ranges[r["controller"]])
         assert tuple(r["names"]) == names
         objective = tuning.Objective(
             r["controller"], names, spec.scenarios, spec.metric, spec.penalty, targets=targets
         )
-        lo, hi = np.log10([f[1] for f in factors]), np.log10([f[2] for f in factors])
-        levels = np.stack([lo, 0.5 * (lo + hi), hi], axis=1)
-        arr = tuning.orthogonal_array(len(factors))
-        taguchi = [objective(levels[np.arange(len(factors)), row]) for row in arr]
-        np.testing.assert_allclose(taguchi, r["taguchi_objective"], rtol=1e-9, err_msg=rerun)
         best = objective(r["best_x"])
         np.testing.assert_allclose(best, r["best_objective"], rtol=1e-9, err_msg=rerun)
         assert r["best_objective"] <= min(r["taguchi_objective"])
