@@ -590,3 +590,16 @@ def test_the_later_trials_page_replays_only_what_is_not_shipped(
     assert hinsdale_later.main(["--data", str(only), "--out", str(tmp_path / "x.md")]) == 2
     assert "no trial there that is not shipped" in capsys.readouterr().err
     assert not (tmp_path / "x.md").exists()
+
+
+@pytest.mark.parametrize("max_iterations, heave_iterations", [(1, 0), (0, 8), (6, 1)])
+def test_identify_refuses_a_stage_that_would_take_no_step(
+    max_iterations: int, heave_iterations: int
+) -> None:
+    """least_squares' first evaluation is the start: one would fit nothing, silently."""
+    with pytest.raises(ValueError, match="2 or more"):
+        identify.identify([], [], max_iterations=max_iterations,
+                          heave_iterations=heave_iterations)  # fmt: skip
+    with pytest.raises(ValueError, match="2 or more"):
+        identify.fit_stage(identify.residuals, [], config.Params(), ("cob_dz",),
+                           max_iterations=1)  # fmt: skip

@@ -184,3 +184,18 @@ def test_floating_inertia_is_the_arm_model_s_effective_inertia():
     qpos = np.array([0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.3, 1.0, -1.2])
     M_eff, _ = effective_dynamics(model, qpos, np.zeros(9), np.zeros(6))
     np.testing.assert_allclose(us.floating_inertia(model.mass_matrix(qpos)), M_eff, atol=1e-10)
+
+
+@pytest.mark.parametrize("argv, status", [(["--help"], 0), (["--out", "x.md"], 2)])
+def test_the_report_s_command_line_runs_nothing_for_help_or_a_stray_argument(
+    argv: list[str], status: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from hydroarm.reports import uvms_stability
+
+    def never() -> str:
+        raise AssertionError("the report ran")
+
+    monkeypatch.setattr(uvms_stability, "markdown", never)
+    with pytest.raises(SystemExit) as exit_:
+        uvms_stability.main(argv)
+    assert exit_.value.code == status

@@ -241,7 +241,15 @@ def fit_stage(
         max_iterations: at most this many Jacobians (each ``len(names)`` + 1 replays of
             the training set).
         progress: called with 1 after every replay of the training set.
+
+    Raises:
+        ValueError: ``max_iterations`` below 2 (``least_squares``' first evaluation is
+            the start, so one would fit nothing).
     """
+    if max_iterations < 2:
+        raise ValueError(
+            f"max_iterations = {max_iterations}: 2 or more (the first evaluation is the start)"
+        )
     names = tuple(names)
     x0 = base.vector(names)
     lower = np.array([config.BOUNDS[f][0] for f in names])
@@ -314,12 +322,22 @@ def identify(
         test: trials held out (only scored).
         start: the starting point (default: the published configuration).
         max_iterations: the attitude stage's Jacobians at most (each ``len(FITTED)`` + 1
-            replays of the training set).
-        heave_iterations: the heave stage's (each ``len(HEAVE)`` + 1 replays); 0 skips it.
+            replays of the training set), 2 or more.
+        heave_iterations: the heave stage's (each ``len(HEAVE)`` + 1 replays); 0 skips it,
+            else 2 or more.
         trim: every trial with its own trim, and the attitude stage fitting
             :data:`~hydroarm.hinsdale.config.TRIMMED` (``start``'s other values held).
         progress: called with 1 after every replay of the training set.
+
+    Raises:
+        ValueError: ``max_iterations`` below 2 or ``heave_iterations`` 1 (either stage
+            would take no step), before anything is replayed.
     """
+    if max_iterations < 2 or heave_iterations == 1:
+        raise ValueError(
+            f"max_iterations = {max_iterations}, heave_iterations = {heave_iterations}: "
+            "each stage 2 or more (the first evaluation is the start; 0 skips the heave)"
+        )
     base = Params() if start is None else start
     if trim:
         base = dataclasses.replace(base, trim=True)
